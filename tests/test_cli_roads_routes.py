@@ -26,10 +26,23 @@ def test_import_show_list_delete(tmp_path, capsys, fmt):
     assert run(["roads", "show", "climb", "--db", db]) == 0
     out = capsys.readouterr().out
     assert "total ascent" in out and "maximum grade    5.0" in out
+    # a pure climb has no descent: not its smallest climbing grade called one
+    assert "(steepest descent none)" in out, out
     assert run(["roads", "list", "--db", db]) == 0
     assert "climb" in capsys.readouterr().out
     assert run(["roads", "delete", "climb", "--db", db]) == 0
     assert "deleted route climb" in capsys.readouterr().out
+
+
+def test_show_names_the_steepest_descent_of_a_route_that_goes_down(tmp_path, capsys):
+    db = str(tmp_path / "roads.sqlite")
+    pts, _ = straight_climb(1000.0, grade=-0.03)
+    path = write_gpx(tmp_path / "down.gpx", pts)
+    assert run(["roads", "import", str(path), "--format", "gpx", "--name", "down",
+                "--db", db]) == 0
+    capsys.readouterr()
+    assert run(["roads", "show", "down", "--db", db]) == 0
+    assert "(steepest descent -3.00 %)" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("argv, expected", [

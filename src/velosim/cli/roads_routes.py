@@ -44,13 +44,19 @@ def show_route(db, name: str, as_json: bool) -> None:
              ("length", f"{info['length_m']:.1f} m (along the road {info['road_length_m']:.1f} m)"),
              ("total ascent", f"{info['total_ascent_m']:.1f} m"),
              ("maximum grade", f"{info['max_grade_percent']:.2f} % (steepest descent "
-                               f"{info['min_grade_percent']:.2f} %)"),
+                               f"{_descent(info['min_grade_percent'])})"),
              ("elevation", f"{info['start_elevation_m']:.1f} m to {info['end_elevation_m']:.1f} m"),
              ("start", f"{info['origin'][0]:.6f}, {info['origin'][1]:.6f}"),
              ("grid", f"{info['spacing_m']:.2f} m, smoothing {info['smoothing_m']:g} m"),
              ("surface", info["surface"]), ("created", info["created"])]
     for key, value in lines:
         click.echo(f"{key:<16} {value}")
+
+
+def _descent(min_grade_percent: float) -> str:
+    """The steepest descent of a route, or "none" when no grade goes down (a pure climb's
+    smallest grade is not a descent)."""
+    return "none" if min_grade_percent >= 0 else f"{min_grade_percent:.2f} %"
 
 
 def list_routes(db, as_json: bool) -> list[dict]:
