@@ -61,6 +61,26 @@ def test_bad_input_is_one_line_exit_2(capsys, argv, expected):
     assert "\n" not in err and "Traceback" not in err and expected in err
 
 
+@pytest.mark.parametrize("argv, expected", [
+    # refused at once, not retried every 10 s for ever
+    (["--trainer", "dircon://[::1"], "trainer = 'dircon://[::1': expected dircon://HOST[:PORT] "
+                                     "with the IPv6 address closed by ']'"),
+    (["--trainer", "dircon://trainer:0"], "a port in 1-65535"),
+    (["--trainer", "ble://AA:BB:CC"], "a Bluetooth address"),
+    # the trainer's options mean nothing without one: refused, not ignored
+    (["--trainer-erg", "180"], "--trainer-erg needs --trainer URL"),
+    (["--trainer-read-only"], "--trainer-read-only needs --trainer URL"),
+    (["--trainer-watchdog", "2", "--trainer-drive", "crank"],
+     "--trainer-watchdog, --trainer-drive need --trainer URL"),
+])
+def test_serve_refuses_bad_trainer_options_at_once(capsys, argv, expected):
+    t0 = time.monotonic()
+    assert run(["serve", "--no-log", "--duration", "1", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err and expected in err, err
+    assert time.monotonic() - t0 < 5  # before any engine starts
+
+
 def test_bluetooth_without_the_extra_names_it(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "bleak", None)
     assert run(["trainer", "probe", "ble://AA:BB:CC:DD:EE:FF"]) == 2

@@ -111,7 +111,9 @@ def serve(scenario, rate, udp, rig, output_rate, http, open_browser, watchdog,
     from velosim.realtime.engine import EngineConfig
     from velosim.realtime.session import ServeOptions, serve_session
 
-    if trainer_url is not None:
+    if trainer_url is None:
+        _refuse_trainer_options_without_a_trainer()
+    else:
         from velosim.trainer.url import open_transport
 
         open_transport(trainer_url)  # a bad URL or a missing extra fails before anything runs
@@ -150,6 +152,22 @@ def serve(scenario, rate, udp, rig, output_rate, http, open_browser, watchdog,
             click.echo(_summary(status), err=True)
     except OSError:  # the terminal went away (SIGHUP): the log and its sidecar are written
         pass
+
+
+#: The options that only mean something with ``--trainer`` (their parameter names).
+TRAINER_OPTIONS = ("trainer_erg", "trainer_read_only", "trainer_watchdog", "trainer_drive")
+
+
+def _refuse_trainer_options_without_a_trainer() -> None:
+    """``--trainer-erg`` and the other --trainer-* options given without ``--trainer``: a
+    usage error rather than an option silently ignored."""
+    ctx = click.get_current_context()
+    given = [p for p in ctx.command.params if p.name in TRAINER_OPTIONS
+             and ctx.get_parameter_source(p.name) is not click.core.ParameterSource.DEFAULT]
+    if given:
+        names = ", ".join(p.opts[0] for p in given)
+        raise click.UsageError(f"{names} {'needs' if len(given) == 1 else 'need'} --trainer "
+                               "URL (dircon://HOST[:PORT] or ble://ADDRESS)")
 
 
 def _summary(status: dict) -> str:

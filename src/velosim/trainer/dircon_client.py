@@ -56,7 +56,8 @@ class DirconTransport(GattTransport):
 
     @property
     def address(self) -> str:
-        return f"dircon://{self.host}:{self.port}"
+        host = f"[{self.host}]" if ":" in self.host else self.host  # IPv6 as a URL writes it
+        return f"dircon://{host}:{self.port}"
 
     @property
     def connected(self) -> bool:
