@@ -42,11 +42,31 @@ def test_emulator_process_and_probe(capsys):
         st = json.loads(capsys.readouterr().out)
         assert st["connected"] and st["power_w"] == 240 and st["cadence_rpm"] == 85
         assert st["control_results"]["SUCCESS"] >= 2 and st["error_count"] == 0
+        assert st["control"] == "in control"
         assert any("connected to dircon://127.0.0.1" in e for e in st["events"])
     finally:
         emu.terminate()
         _, err = emu.communicate(timeout=20)
     assert "REQUEST_CONTROL" in err and "START_OR_RESUME" in err and "RESET" in err
+
+
+def test_probe_that_never_connects_fails_in_one_line(capsys):
+    url = f"dircon://127.0.0.1:{free_port()}"  # nothing listens there
+    assert run(["trainer", "probe", url, "--seconds", "1.2"]) == 1
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert err.startswith("velosim: error: no trainer reached in 1.2 s (") and \
+        "cannot connect" in err and url in err, err
+    assert "in control" not in captured.out
+    assert run(["trainer", "probe", url, "--seconds", "0.6", "--json"]) == 1
+    st = json.loads(capsys.readouterr().out)
+    assert st["control"] == "unknown" and st["connects"] == 0 and not st["connected"]
+    # attempts refused are connect failures, not disconnects of a connection never made
+    assert st["errors"].get("connect_failed", 0) >= 1 and "disconnects" not in st["errors"]
+    from velosim.cli.trainer import trainer_summary
+
+    assert "control unknown (never connected)" in trainer_summary(st)
 
 
 @pytest.mark.parametrize("argv, expected", [

@@ -133,12 +133,19 @@ def probe(url, seconds, read_only, as_json):
         return st
 
     st = asyncio.run(main())
+    never = st["connects"] == 0
     if as_json:
         echo_json({**st, "events": events})
-        return
-    for e in events:
-        click.echo(e, err=True)
-    click.echo(trainer_summary(st))
+    elif not never:
+        for e in events:
+            click.echo(e, err=True)
+        click.echo(trainer_summary(st))
+    if never:
+        # one line for what failed, not the same connect error once per attempt
+        n = st["connect_attempts"]
+        click.echo(f"velosim: error: no trainer reached in {seconds:g} s ({n} attempt"
+                   f"{'' if n == 1 else 's'}): {st['last_error'] or 'no answer'}", err=True)
+        raise click.exceptions.Exit(1)
 
 
 def trainer_summary(st: dict) -> str:
@@ -154,8 +161,10 @@ def trainer_summary(st: dict) -> str:
         last = f"target power {sent['power']:g} W"
     else:
         last = "nothing yet"
-    mode = "read-only (" + st.get("read_only_reason", "") + ")" if st.get("read_only") \
-        else "in control"
+    control = st.get("control", "read-only" if st.get("read_only") else "in control")
+    mode = {"read-only": f"read-only ({st.get('read_only_reason', '')})",
+            "unknown": "control unknown (never connected)",
+            "none": "no control (not connected)"}.get(control, control)
     return "\n".join([
         f"trainer     {st['address']} ({st['transport']}), {st['state']}, "
         f"{'connected' if st['connected'] else 'not connected'}, {mode}",

@@ -129,7 +129,10 @@ class TrainerLink:
         self.last_status = ""
         self.last_sent: dict[str, object] = {}
         self.connects = 0
+        self.connect_attempts = 0
+        self.last_error = ""
         self.watchdog_trips = 0
+        self._up = False  # this attempt got as far as a connection
         self._stale = True
         self._cp_lock = asyncio.Lock()
         self._cp_waiter: tuple[int, asyncio.Future] | None = None
@@ -233,12 +236,22 @@ class TrainerLink:
             "heart_rate": v.get("heart_rate"),
         }
 
+    def control(self) -> str:
+        """Who sets the trainer's resistance: ``"in control"``, ``"read-only"``, ``"none"``
+        (not connected now) or ``"unknown"`` (never connected: nothing is known of it)."""
+        if self.connects == 0:
+            return "unknown"
+        if not self.transport.connected:
+            return "none"
+        return "read-only" if self.read_only else "in control"
+
     def status(self) -> dict[str, object]:
         """Everything `velosim status` and the page show about the trainer."""
         s = self.sample()
         return {
             "transport": self.transport.kind, "address": self.transport.address,
             "state": self.state, "connected": self.transport.connected,
+            "control": self.control(),
             "read_only": self.read_only, "read_only_reason": self.read_only_reason,
             "fresh": s["fresh"], "data_age_s": s["age_s"],
             "power_w": self.values.get("instantaneous_power"),
@@ -247,7 +260,8 @@ class TrainerLink:
             "messages": dict(self.counts), "errors": dict(self.problems),
             "error_count": sum(self.problems.values()),
             "control_results": dict(self.control_results),
-            "connects": self.connects, "watchdog_trips": self.watchdog_trips,
+            "connects": self.connects, "connect_attempts": self.connect_attempts,
+            "last_error": self.last_error, "watchdog_trips": self.watchdog_trips,
             "watchdog_s": self.watchdog_s,
             "features": sorted(self.features.target_settings) if self.features else None,
             "transport_stats": self.transport.stats(),
@@ -327,7 +341,9 @@ class TrainerLink:
         t.on_notify = self._on_notify
         t.on_disconnect = self._dropped.set
         self._dropped.clear()
+        self.connect_attempts += 1
         await t.connect(self.connect_timeout)
+        self._up = True
         chars = await t.characteristics()
         if not chars.get(IBD, 0) & (PROP_NOTIFY | PROP_INDICATE):
             raise TransportError(f"{t.address}: the Fitness Machine Service has no Indoor Bike "
@@ -393,12 +409,15 @@ class TrainerLink:
         delay = self.backoff[0]
         while not self._closing:
             self.state = "connecting"
+            self._up = False
             try:
                 await self._session()
                 await self._watch()
                 delay = self.backoff[0]
             except TransportError as exc:
-                self.problems["connect_failed"] += 1
+                # failing to connect, or failing after it (discovery, a dropped connection)
+                self.problems["session_failed" if self._up else "connect_failed"] += 1
+                self.last_error = str(exc)
                 self._event(f"trainer: {exc}")
             finally:
                 with contextlib.suppress(Exception):
@@ -411,7 +430,8 @@ class TrainerLink:
                 self._event(f"trainer: {self.transport.address} lost; rider drive at zero; "
                             f"reconnecting")
             self.state = "reconnecting"
-            self.problems["disconnects"] += 1
+            if self._up:  # a connection that was up has gone; a refused attempt is counted above
+                self.problems["disconnects"] += 1
             try:
                 await asyncio.sleep(delay)
             except asyncio.CancelledError:
