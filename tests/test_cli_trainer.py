@@ -108,6 +108,25 @@ def test_bluetooth_without_the_extra_names_it(monkeypatch, capsys):
     assert "velosim[trainer]" in err and "\n" not in err
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="BlueZ over D-Bus is Linux's")
+def test_discover_without_bluez_says_so_and_still_lists_mdns(monkeypatch, capsys):
+    pytest.importorskip("bleak")
+    import velosim.trainer.discover as discover
+
+    # a system bus that is not there, as on a machine without BlueZ and D-Bus (the real scan
+    # runs and fails); the mDNS half answers with one trainer (tests send nothing out)
+    monkeypatch.setenv("DBUS_SYSTEM_BUS_ADDRESS", "unix:path=/nonexistent/velosim-test-bus")
+    row = {"transport": "dircon", "name": "KICKR 1234", "url": "dircon://192.0.2.7:36866",
+           "serial": "1", "services": ["0x1826"], "ftms": True}
+    monkeypatch.setattr(discover, "find_dircon", lambda timeout: [row])
+    assert run(["trainer", "discover", "--timeout", "0.5"]) == 0
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "\n" not in err and err.startswith("velosim: no Bluetooth scan: the Bluetooth stack "
+                                              "(BlueZ over D-Bus) is not available"), err
+    assert "dircon://192.0.2.7:36866" in captured.out and "KICKR 1234" in captured.out
+
+
 def test_mdns_record_of_a_direct_connect_trainer():
     # built and read back, never sent: tests send nothing to the network
     from velosim.trainer.discover import describe_service, service_info

@@ -9,6 +9,7 @@ bring a second FTMS codec beside velosim's and no Direct Connect, so it is not u
 
 from __future__ import annotations
 
+import sys
 import uuid
 
 from velosim.errors import VelosimError
@@ -30,6 +31,32 @@ def require_bleak():
     except ImportError:
         raise VelosimError(EXTRA_MESSAGE) from None
     return bleak
+
+
+def bluetooth_failure(exc: BaseException) -> str:
+    """What a failed Bluetooth operation means, in one line a user can act on.
+
+    On Linux bleak talks to BlueZ over the D-Bus system bus: no bus socket (an OSError such as
+    "[Errno 2] No such file or directory") means the Bluetooth stack is not there at all, a
+    bus without ``org.bluez`` that bluetoothd is not running; bleak's own "not available"
+    error names the adapter's state (none, powered off, no permission).
+    """
+    bleak = sys.modules.get("bleak")
+    exc_mod = getattr(bleak, "exc", None)
+    not_available = getattr(exc_mod, "BleakBluetoothNotAvailableError", ())
+    dbus_error = getattr(exc_mod, "BleakDBusError", ())
+    if not_available and isinstance(exc, not_available):
+        return f"Bluetooth is not available: {exc.args[0] if exc.args else exc}"
+    linux = sys.platform.startswith("linux")
+    if linux and isinstance(exc, OSError) and not isinstance(exc, TimeoutError):
+        why = exc.strerror or str(exc)
+        return ("the Bluetooth stack (BlueZ over D-Bus) is not available: no D-Bus system bus "
+                f"to reach it ({why}); install and start dbus and bluez")
+    if dbus_error and isinstance(exc, dbus_error) and \
+            exc.dbus_error == "org.freedesktop.DBus.Error.ServiceUnknown":
+        return ("the Bluetooth stack (BlueZ over D-Bus) is not available: bluetoothd is not "
+                "running (start the bluetooth service)")
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
 class BleTransport(GattTransport):
@@ -60,9 +87,12 @@ class BleTransport(GattTransport):
                                          timeout=timeout)
         try:
             await self._client.connect()
-        except (TimeoutError, bleak.exc.BleakError, OSError) as exc:
+        except TimeoutError:
             self._client = None
-            raise TransportError(f"{self.address}: cannot connect ({exc or 'timed out'})"
+            raise TransportError(f"{self.address}: cannot connect (timed out)") from None
+        except (bleak.exc.BleakError, OSError) as exc:
+            self._client = None
+            raise TransportError(f"{self.address}: cannot connect ({bluetooth_failure(exc)})"
                                  ) from None
 
     async def close(self) -> None:

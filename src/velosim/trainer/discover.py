@@ -95,7 +95,7 @@ def find_dircon(timeout: float = 3.0) -> list[dict[str, object]]:
 
 def find_ble(timeout: float = 5.0) -> list[dict[str, object]]:
     """Bluetooth devices advertising the Fitness Machine Service (0x1826)."""
-    from velosim.trainer.ble_client import require_bleak
+    from velosim.trainer.ble_client import bluetooth_failure, require_bleak
 
     bleak = require_bleak()
     ftms = str(gatt.full_uuid(gatt.FITNESS_MACHINE_SERVICE))
@@ -107,7 +107,7 @@ def find_ble(timeout: float = 5.0) -> list[dict[str, object]]:
     try:
         devices = asyncio.run(scan())
     except Exception as exc:  # no adapter, no permission, no D-Bus
-        raise VelosimError(f"Bluetooth scan failed: {exc}") from None
+        raise VelosimError(f"no Bluetooth scan: {bluetooth_failure(exc)}") from None
     return [{"transport": "ble", "name": adv.local_name or dev.name or "?",
              "url": f"ble://{dev.address}", "rssi": adv.rssi, "ftms": True}
             for dev, adv in devices.values()]
