@@ -64,6 +64,20 @@ def test_activity_read_back_with_fitdecode(tmp_path):
                                                                        abs=0.05)
 
 
+def test_writing_a_fit_file_leaves_logging_as_it_was(tmp_path):
+    # fit-tool's import calls logging.basicConfig(): velosim's records were printed twice
+    import subprocess
+    import sys
+
+    code = ("import logging, numpy as np\n"
+            "from velosim.store.fit_activity import write_fit_activity\n"
+            "write_fit_activity(r'%s', {'time': np.arange(3.0), 'distance': np.arange(3.0)})\n"
+            "print(len(logging.getLogger().handlers))\n" % (tmp_path / "a.fit"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "0", out
+
+
 def test_the_built_file_passes_fit_tools_profile_validation():
     from fit_tool import validate_fit_file
 

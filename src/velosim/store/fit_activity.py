@@ -13,7 +13,9 @@ averages and maxima) and the ``activity`` message. The file is written atomicall
 from __future__ import annotations
 
 import itertools
+import logging
 import math
+import sys
 from collections.abc import Mapping
 from datetime import UTC, datetime
 from pathlib import Path
@@ -30,6 +32,25 @@ RECORD_FIELDS = {
     "time": "s from the start", "distance": "m", "speed": "m/s", "power": "W",
     "cadence": "1/min", "heart_rate": "1/min", "altitude": "m", "lat": "deg", "lon": "deg",
 }
+
+
+def _import_fit_tool() -> None:
+    """Import fit-tool without the change it makes to logging.
+
+    ``fit_tool.utils.logging`` calls ``logging.basicConfig()`` when it is imported, giving the
+    root logger a handler: after the first FIT file, every velosim record (which propagates to
+    the root) was printed twice, once as ``velosim: ...`` and once as ``2026-12-15 02:27:12,479
+    ...`` (``velosim serve --fit``). A library does not configure the root logger, so what
+    the import added to it is taken off again.
+    """
+    if "fit_tool.utils.logging" in sys.modules:
+        return
+    root = logging.getLogger()
+    before = list(root.handlers)
+    import fit_tool.utils.logging  # noqa: F401  (the module that calls basicConfig)
+
+    for handler in [h for h in root.handlers if h not in before]:
+        root.removeHandler(handler)
 
 
 def _array(records: Mapping[str, object], name: str, n: int | None) -> np.ndarray | None:
@@ -112,6 +133,7 @@ def build_fit_activity(records: Mapping[str, object], start: datetime | None = N
     lap_distance : float, optional
         Start a new lap every so many metres (default one lap).
     """
+    _import_fit_tool()
     from fit_tool.fit_file_builder import FitFileBuilder
     from fit_tool.profile.messages.activity_message import ActivityMessage
     from fit_tool.profile.messages.event_message import EventMessage
