@@ -217,13 +217,14 @@ def udp_listener(timeout: float = 2.0):
 
 
 @contextlib.contextmanager
-def served(log_path=None, log_format="csv", **kw):
+def served(log_path=None, log_format="csv", fit_path=None, **kw):
     """A whole serving session (engine + web + log) in a background thread."""
     from velosim.realtime.session import ServeOptions, ServeSession
 
     kw.setdefault("udp_port", 0)
     options = ServeOptions(http_port=0, log_path=str(log_path) if log_path else None,
-                           no_log=log_path is None, quiet=True, log_format=log_format)
+                           no_log=log_path is None, quiet=True, log_format=log_format,
+                           fit_path=str(fit_path) if fit_path else None)
     ready = threading.Event()
     holder: dict = {}
 

@@ -10,6 +10,7 @@ time.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import queue
@@ -23,6 +24,7 @@ import urllib.request
 
 import fitdecode
 import numpy as np
+import pytest
 
 from velosim.realtime.session_log import read_log
 
@@ -34,9 +36,31 @@ def free_port() -> int:
 
 
 def lines_of(proc) -> queue.Queue:
+    """The lines of a process's stderr as they come; "" once it is closed."""
     q: queue.Queue = queue.Queue()
-    threading.Thread(target=lambda: [q.put(x) for x in proc.stderr], daemon=True).start()
+
+    def read() -> None:
+        for line in proc.stderr:
+            q.put(line)
+        q.put("")
+
+    threading.Thread(target=read, daemon=True).start()
     return q
+
+
+def rest_of(q: queue.Queue, timeout: float = 20.0) -> str:
+    """Everything a process still writes to its stderr, to its end."""
+    out = []
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        try:
+            line = q.get(timeout=0.5)
+        except queue.Empty:
+            continue
+        if line == "":
+            break
+        out.append(line)
+    return "".join(out)
 
 
 def wait_for(q: queue.Queue, seen: list[str], pattern: str, timeout: float = 150.0):
@@ -101,11 +125,18 @@ def test_a_ride_on_the_software_trainer(tmp_path):
             if p.poll() is None:
                 p.kill()
                 p.wait()
-    err = "".join(seen) + "".join(serve_lines.get() for _ in range(serve_lines.qsize()))
+    err = "".join(seen) + rest_of(serve_lines)
     assert serve.returncode == 0, err
     assert re.search(r"trainer: (no Indoor Bike Data for 1 s|dircon://\S+ lost); rider drive at "
                      "zero", err), err
-    emu_log = "".join(emu_seen) + "".join(emu_lines.get() for _ in range(emu_lines.qsize()))
+    emu_log = "".join(emu_seen) + rest_of(emu_lines)
+    # every event once, as velosim prints them (not a second time through a root handler
+    # that fit-tool's import set up, with a timestamp)
+    events = [ln for ln in err.splitlines() if re.search(r"t=\d+\.\d{3} s: ", ln)]
+    assert events and all(ln.startswith("velosim: t=") for ln in events), err
+    assert len(set(events)) == len(events), err
+    assert not re.search(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3} ", err, re.M), err
+    assert sum("FIT activity written" in ln for ln in events) == 1, err
 
     columns, data, _ = read_log(log)
     col = {c: data[:, i] for i, c in enumerate(columns)}
@@ -141,3 +172,110 @@ def test_a_ride_on_the_software_trainer(tmp_path):
     assert len(records) >= 20
     assert sum(r.get("power") == 200 for r in records) >= 12
     assert records[-1]["distance"] > 100.0
+    # at the wall-clock times they were ridden: from the session's start (the sidecar's, to
+    # the second) to its end
+    from datetime import UTC, datetime
+
+    from velosim.realtime.session_log import meta_path
+
+    started = json.loads(meta_path(log).read_text())["started"]
+    start = datetime.strptime(started, "%Y-%m-%dT%H:%M:%S%z").astimezone(UTC)
+    assert 0.0 <= (records[0]["timestamp"] - start).total_seconds() <= 1.0
+    assert abs((records[-1]["timestamp"] - start).total_seconds()
+               - col["session_time"][-1]) <= 1.0
+
+
+def test_a_served_session_with_resets_is_one_activity_in_episodes(tmp_path, monkeypatch,
+                                                                   simulator):
+    """`serve --fit` on an imported route, reset twice: the FIT's records are at the wall-clock
+    times they were ridden (the first at the session's start, the last at its end), time and
+    distance never go back, one lap per episode, positions back at the route's start at each."""
+    from datetime import UTC, datetime
+
+    from geographiclib.geodesic import Geodesic
+    from rt_support import served
+
+    from test_store.route_support import straight_climb, write_gpx
+    from velosim.realtime.session_log import meta_path
+
+    db = tmp_path / "roads.sqlite"
+    monkeypatch.setenv("VELOSIM_DB", str(db))  # the engine's process and the FIT writer's
+    pts, _ = straight_climb(3000.0, grade=0.03, azimuth=30.0)
+    from velosim.cli import run
+
+    assert run(["roads", "import", str(write_gpx(tmp_path / "climb.gpx", pts)), "--format",
+                "gpx", "--name", "climb"]) == 0
+    scenario = tmp_path / "climb.toml"
+    scenario.write_text('name = "climb"\n[[route]]\nroute = "climb"\n[rider]\nkind = '
+                        '"automatic"\ntarget_speed = 6.0\n[rider.path]\nkind = "route"\n')
+    log, fit = tmp_path / "s.csv", tmp_path / "s.fit"
+
+    def wait_episode(session, n, timeout=20.0):
+        t_end = time.monotonic() + timeout
+        while session.telemetry.get("episode") != n and time.monotonic() < t_end:
+            time.sleep(0.02)
+        assert session.telemetry.get("episode") == n
+
+    with served(log_path=log, fit_path=fit, scenario=str(scenario), automatic=True,
+                simulator=simulator, rate_hz=1000.0) as session:
+        time.sleep(3.5)
+        session._on_command({"type": "reset"})
+        wait_episode(session, 2)
+        time.sleep(2.5)
+        session._on_command({"type": "reset"})
+        wait_episode(session, 3)
+        time.sleep(2.5)
+    assert fit.exists()
+    columns, data, _ = read_log(log)
+    col = {c: data[:, i] for i, c in enumerate(columns)}
+    started = json.loads(meta_path(log).read_text())["started"]
+    start = datetime.strptime(started, "%Y-%m-%dT%H:%M:%S%z").astimezone(UTC)
+
+    _, records, laps, sessions = _read_fit(fit)
+    ts = [(r["timestamp"] - start).total_seconds() for r in records]
+    # the first record at the session's start, the last at its end (FIT: whole seconds; the
+    # sidecar's start is to the second too)
+    assert -1.0 <= ts[0] <= 1.0 + col["session_time"][0], (started, records[0])
+    assert abs(ts[-1] - col["session_time"][-1]) <= 1.0, (ts[-1], col["session_time"][-1])
+    assert np.all(np.diff(ts) >= 1.0)                            # time never goes back
+    dist = np.array([r["distance"] for r in records])
+    assert np.all(np.diff(dist) >= 0)                            # nor does the distance
+    ep = col["episode"]
+    ridden = sum(col["distance"][ep == n][-1] for n in (1, 2, 3))
+    assert dist[-1] == pytest.approx(ridden, abs=0.05)
+    assert sessions[0]["total_distance"] == pytest.approx(ridden, abs=0.05)
+    # one lap per episode, starting when the episode started
+    assert len(laps) == 3 and sessions[0]["num_laps"] == 3
+    for lap, n in zip(laps, (1, 2, 3), strict=True):
+        t0 = col["session_time"][ep == n][0]
+        assert -1.0 <= (lap["start_time"] - start).total_seconds() - t0 <= 2.0, n
+    assert sum(lap["total_distance"] for lap in laps) == pytest.approx(dist[-1], abs=0.05)
+    # positions: the climb's start at each lap's start, then along the straight road
+    lat0, lon0 = pts[0][0], pts[0][1]
+    lap_starts = [0] + [int(np.searchsorted(ts, (lap["start_time"] - start).total_seconds()))
+                        for lap in laps[1:]]
+    bounds = [*lap_starts, len(records)]
+    for a, b in itertools.pairwise(bounds):
+        for r in records[a:b]:
+            lat = r["position_lat"] * 180 / 2**31
+            lon = r["position_long"] * 180 / 2**31
+            g = Geodesic.WGS84.Inverse(lat0, lon0, lat, lon)
+            along = r["distance"] - records[a]["distance"] + _route_distance(records[a], pts)
+            # the horizontal distance from the start is the road's over sqrt(1 + grade^2)
+            assert g["s12"] == pytest.approx(along / math.hypot(1.0, 0.03), abs=1.0)
+        assert _route_distance(records[a], pts) <= 8.0  # at most a second into the episode
+
+
+def _route_distance(record, pts) -> float:
+    """Distance along the straight climb of a record's position, from the climb's start."""
+    from geographiclib.geodesic import Geodesic
+
+    g = Geodesic.WGS84.Inverse(pts[0][0], pts[0][1], record["position_lat"] * 180 / 2**31,
+                               record["position_long"] * 180 / 2**31)
+    return g["s12"] * math.hypot(1.0, 0.03)
+
+
+def _read_fit(path):
+    from test_store.test_fit_activity import read_back
+
+    return read_back(path)

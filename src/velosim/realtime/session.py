@@ -98,11 +98,14 @@ class ServeSession:
         self.final_stats: dict | None = None
         self.events: deque[dict] = deque(maxlen=50)
         self.started = time.time()
+        #: wall-clock time of the session's time 0 (the engine's first step), set when the
+        #: engine is ready; the logs' sidecar "started" and the FIT activity's start
+        self.session_start: float | None = None
         self.telemetry: dict = {}
         self.error: str | None = None
         self.stop_signal: str | None = None
         self.trainer = None  # velosim.trainer.bridge.TrainerBridge
-        self.activity = None  # velosim.store.fit_activity.ActivityRecorder
+        self.activity = None  # velosim.store.fit_recorder.ActivityRecorder
         self.runtime_file = None
         self.browser_opened: bool | None = None
         self._done: asyncio.Event | None = None
@@ -244,13 +247,16 @@ class ServeSession:
             if self.ready is None:
                 self.ready = {}
                 return self.status()
+            self.session_start = time.time()  # the engine steps from now on
             for kind, payload in early:
                 if kind == "event":
                     self._event(payload)
             meta = {"rate_hz": self.ready["rate_hz"], "log_rate_hz": self.config.log_rate_hz,
                     "scenario": self.ready["scenario"],
                     "surfaces": self.ready.get("surfaces", {}),
-                    "start": self.ready.get("start"), "config": self.ready.get("config", {})}
+                    "start": self.ready.get("start"), "config": self.ready.get("config", {}),
+                    "started": time.strftime("%Y-%m-%dT%H:%M:%S%z",
+                                             time.localtime(self.session_start))}
             self.logs = [open_session_log(path, fmt, self.ready["columns"],
                                           self.ready["units"], meta)
                          for path, fmt in log_paths]
@@ -260,7 +266,7 @@ class ServeSession:
                      "scenario": self.ready["scenario"], "start": self.ready.get("start")}
             self.web.hello = hello
             if opts.fit_path:
-                from velosim.store.fit_activity import ActivityRecorder
+                from velosim.store.fit_recorder import ActivityRecorder
 
                 self.activity = ActivityRecorder(self.ready["columns"])
             if opts.trainer:
@@ -312,7 +318,10 @@ class ServeSession:
         link.start()
 
     def _write_activity(self) -> None:
-        """The session as a FIT activity (positions when it rode one imported route)."""
+        """The session as a FIT activity (positions when it rode one imported route), its
+        records at the wall-clock times they were ridden (from :attr:`session_start`)."""
+        from datetime import UTC, datetime
+
         from velosim.errors import VelosimError as _Error
 
         position, offset = None, 0.0
@@ -326,8 +335,10 @@ class ServeSession:
         except _Error:
             pass
         lon = self.ready.get("longitudinal", {})
+        start = None if self.session_start is None else \
+            datetime.fromtimestamp(self.session_start, UTC)
         written = self.activity.write(self.options.fit_path, self.ready.get("wheel_radius", 0.3),
-                                      lon.get("gear_ratio", 2.5), position, offset)
+                                      lon.get("gear_ratio", 2.5), position, offset, start)
         if written is not None:
             self._event({"time": float(self.telemetry.get("time", 0.0)),
                          "text": f"FIT activity written to {written}"})

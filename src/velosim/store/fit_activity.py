@@ -5,18 +5,21 @@ TrainingPeaks read as a cycling activity (FIT profile: Activity File): ``file_id
 activity), a timer start ``event``, one ``record`` per sample (timestamp, distance, speed,
 power, cadence, heart rate, altitude; latitude and longitude when the route is georeferenced),
 a timer stop ``event``, one ``lap`` per lap (``lap_distance`` metres each, the last one shorter;
-one lap by default), one ``session`` (sport cycling, sub-sport virtual activity, totals,
-averages and maxima) and the ``activity`` message. The file is written atomically
+one lap by default; or one lap per episode of a served session, ``episode_starts``, with the
+timer stopped between episodes), one ``session`` (sport cycling, sub-sport virtual activity,
+totals, averages and maxima) and the ``activity`` message. The file is written atomically
 (``velosim.store.atomic``): whole, or not at all.
+
+:class:`velosim.store.fit_recorder.ActivityRecorder` keeps the records of a served session
+(``velosim serve --fit``).
 """
 
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -76,13 +79,17 @@ def _max(a: np.ndarray | None) -> float | None:
     return float(ok.max()) if ok.size else None
 
 
-def _summary(msg, r: dict[str, np.ndarray | None], sl: slice, t0_ms: int) -> None:
-    """Fill a lap or session message with the totals of the records in ``sl``."""
+def _summary(msg, r: dict[str, np.ndarray | None], sl: slice, t0_ms: int,
+             breaks: np.ndarray) -> None:
+    """Fill a lap or session message with the totals of the records in ``sl``; ``breaks``
+    (one flag per record) marks the records the ride started again at (a new episode): the
+    time and the climb from the record before are in the elapsed time only."""
     t = r["time"][sl]
+    joined = ~breaks[sl][1:]  # the steps between records ridden through
     msg.start_time = t0_ms + round(t[0] * 1000)
     msg.timestamp = t0_ms + round(t[-1] * 1000)
     msg.total_elapsed_time = float(t[-1] - t[0])
-    msg.total_timer_time = float(t[-1] - t[0])
+    msg.total_timer_time = float(np.diff(t)[joined].sum())
     d = r["distance"][sl]
     msg.total_distance = float(d[-1] - d[0])
     for name, fit_avg, fit_max, rounding in (
@@ -98,16 +105,17 @@ def _summary(msg, r: dict[str, np.ndarray | None], sl: slice, t0_ms: int) -> Non
             setattr(msg, fit_max, rounding(mx))
     alt = r["altitude"]
     if alt is not None:
-        rises = np.diff(alt[sl])
+        rises = np.diff(alt[sl])[joined]  # not the way back to the start at a reset
         msg.total_ascent = round(float(rises[rises > 0].sum()))
         msg.total_descent = round(float(-rises[rises < 0].sum()))
 
 
 def write_fit_activity(path: str | Path, records: Mapping[str, object],
                        start: datetime | None = None, lap_distance: float | None = None,
-                       product: str = "velosim") -> Path:
+                       product: str = "velosim",
+                       episode_starts: Sequence[int] | None = None) -> Path:
     """Write the FIT activity of :func:`build_fit_activity` to ``path`` atomically."""
-    fit = build_fit_activity(records, start, lap_distance, product)
+    fit = build_fit_activity(records, start, lap_distance, product, episode_starts)
     path = Path(path)
     try:
         with atomic_path(path) as tmp:
@@ -119,7 +127,8 @@ def write_fit_activity(path: str | Path, records: Mapping[str, object],
 
 
 def build_fit_activity(records: Mapping[str, object], start: datetime | None = None,
-                       lap_distance: float | None = None, product: str = "velosim"):
+                       lap_distance: float | None = None, product: str = "velosim",
+                       episode_starts: Sequence[int] | None = None):
     """The FIT activity of a ride, as a ``fit_tool.FitFile``.
 
     Parameters
@@ -129,9 +138,15 @@ def build_fit_activity(records: Mapping[str, object], start: datetime | None = N
         cadence and heart rate per minute); ``time`` strictly increasing from the first
         record; a NaN leaves that field out of that record.
     start : datetime, optional
-        Wall-clock time of ``time == 0`` (default now, UTC).
+        Wall-clock time of ``time == 0`` (default now, UTC; a served session passes its
+        start).
     lap_distance : float, optional
         Start a new lap every so many metres (default one lap).
+    episode_starts : sequence of int, optional
+        Records at which the ride started again (a reset or a fall ended the episode before):
+        each starts a lap, and the timer is stopped from the record before to it (timer
+        events): that interval is in the elapsed time and the distance, not in the timer time
+        or the climb.
     """
     _import_fit_tool()
     from fit_tool.fit_file_builder import FitFileBuilder
@@ -168,6 +183,11 @@ def build_fit_activity(records: Mapping[str, object], start: datetime | None = N
         raise ParameterError("distance", "the record distances", "finite metres")
     if lap_distance is not None and not (math.isfinite(lap_distance) and lap_distance > 0):
         raise ParameterError("lap_distance", lap_distance, "a positive number of metres")
+    restarts = sorted({int(i) for i in episode_starts or ()} - {0})
+    if restarts and not 0 < restarts[0] <= restarts[-1] < n:
+        raise ParameterError("episode_starts", restarts, f"record indices in 1..{n - 1}")
+    breaks = np.zeros(n, dtype=bool)
+    breaks[restarts] = True
     start = start or datetime.now(UTC)
     if start.tzinfo is None:
         start = start.replace(tzinfo=UTC)
@@ -187,7 +207,15 @@ def build_fit_activity(records: Mapping[str, object], start: datetime | None = N
     ev.event, ev.event_type, ev.timestamp = Event.TIMER, EventType.START, t0_ms
     builder.add(ev)
 
+    def timer(event_type, t_ms: int) -> None:
+        ev = EventMessage()
+        ev.event, ev.event_type, ev.timestamp = Event.TIMER, event_type, t_ms
+        builder.add(ev)
+
     for i in range(n):
+        if breaks[i]:  # the ride stopped at the record before and starts again here
+            timer(EventType.STOP_ALL, t0_ms + round(t[i - 1] * 1000))
+            timer(EventType.START, t0_ms + round(t[i] * 1000))
         rec = RecordMessage()
         rec.timestamp = t0_ms + round(t[i] * 1000)
         rec.distance = float(r["distance"][i])
@@ -201,25 +229,25 @@ def build_fit_activity(records: Mapping[str, object], start: datetime | None = N
                 setattr(rec, attr, conv(a[i]))
         builder.add(rec)
 
-    ev = EventMessage()
-    ev.event, ev.event_type, ev.timestamp = Event.TIMER, EventType.STOP_ALL, t_end_ms
-    builder.add(ev)
+    timer(EventType.STOP_ALL, t_end_ms)
 
     d = r["distance"]
-    if lap_distance is None:
-        bounds = [0, n]
-    else:
+    starts = {0, *restarts}
+    if lap_distance is not None:
         marks = np.searchsorted(d - d[0], np.arange(lap_distance, d[-1] - d[0], lap_distance))
-        bounds = [0, *sorted(set(int(m) for m in marks if 0 < m < n - 1)), n]
-    laps = list(itertools.pairwise(bounds))
+        starts |= {int(m) for m in marks if 0 < m < n - 1}
+    starts = sorted(starts)
+    laps = list(zip(starts, [*starts[1:], n], strict=True))
     for k, (a, b) in enumerate(laps):
         lap = LapMessage()
         lap.message_index = k
         lap.event, lap.event_type = Event.LAP, EventType.STOP
-        lap.lap_trigger = LapTrigger.SESSION_END if k == len(laps) - 1 else LapTrigger.DISTANCE
+        lap.lap_trigger = LapTrigger.SESSION_END if k == len(laps) - 1 else \
+            LapTrigger.MANUAL if b in restarts else LapTrigger.DISTANCE
         lap.sport, lap.sub_sport = Sport.CYCLING, SubSport.VIRTUAL_ACTIVITY
-        # a lap ends where the next begins (its last record is the next lap's first)
-        _summary(lap, r, slice(a, min(b + 1, n)), t0_ms)
+        # a lap ends where the next begins (its last record is the next lap's first; across
+        # a restart that step is in the distance, not in the timer time or the climb)
+        _summary(lap, r, slice(a, min(b + 1, n)), t0_ms, breaks)
         builder.add(lap)
 
     ses = SessionMessage()
@@ -228,12 +256,12 @@ def build_fit_activity(records: Mapping[str, object], start: datetime | None = N
     ses.trigger = SessionTrigger.ACTIVITY_END
     ses.sport, ses.sub_sport = Sport.CYCLING, SubSport.VIRTUAL_ACTIVITY
     ses.first_lap_index, ses.num_laps = 0, len(laps)
-    _summary(ses, r, slice(0, n), t0_ms)
+    _summary(ses, r, slice(0, n), t0_ms, breaks)
     builder.add(ses)
 
     act = ActivityMessage()
     act.timestamp = t_end_ms
-    act.total_timer_time = float(t[-1] - t[0])
+    act.total_timer_time = ses.total_timer_time
     act.num_sessions = 1
     act.type = Activity.MANUAL
     act.event, act.event_type = Event.ACTIVITY, EventType.STOP
@@ -290,79 +318,3 @@ def records_from_outputs(columns: Mapping[str, np.ndarray], wheel_radius: float,
     if position is not None:
         rec["lat"], rec["lon"] = position(rec["distance"])
     return rec
-
-
-class ActivityRecorder:
-    """Keeps one session-log row a second for a FIT activity (``velosim serve --fit``).
-
-    ``add_block(rows)`` takes the engine's log blocks (rows of ``columns``) as they come;
-    :meth:`write` makes the activity: the model's time, distance, speed and altitude, and the
-    power, cadence and heart rate the trainer measured (``trainer_*`` columns) where there is
-    one, else the virtual rider's crank power and cadence.
-    """
-
-    KEEP = ("time", "distance", "speed", "altitude", "pedal_torque", "trainer_power",
-            "trainer_cadence", "trainer_heart_rate")
-
-    def __init__(self, columns, rate_hz: float = 1.0):
-        columns = list(columns)
-        self.index = {c: i for i, c in enumerate(columns) if c in self.KEEP}
-        missing = {"time", "distance", "speed"} - set(self.index)
-        if missing:
-            raise ParameterError("columns", sorted(missing), "a log with time, distance, speed")
-        # a session log in episodes (a fall or a reset starts the ride again at time and
-        # distance 0): the activity runs on the session's clock and adds up the distance
-        self._clock = columns.index("session_time") if "session_time" in columns else None
-        self._episode = columns.index("episode") if "episode" in columns else None
-        self.period = 1.0 / rate_hz
-        self.rows: list[np.ndarray] = []
-        self._next = -math.inf
-        self._current = None  # the episode of the last row kept
-        self._offset = 0.0  # distance ridden in the episodes before it
-        self._last_distance = 0.0
-
-    def add_block(self, rows: np.ndarray) -> None:
-        rows = np.asarray(rows, dtype=float)
-        if rows.ndim != 2:
-            return
-        clock = self.index["time"] if self._clock is None else self._clock
-        t = rows[:, clock]
-        d = self.index["distance"]
-        for i in np.flatnonzero(np.isfinite(t)):
-            if self._episode is not None:
-                episode = rows[i, self._episode]
-                if self._current is not None and episode != self._current:
-                    self._offset += self._last_distance
-                self._current = episode
-                self._last_distance = rows[i, d]
-            if t[i] >= self._next:
-                kept = rows[i, list(self.index.values())].copy()
-                kept[list(self.index).index("time")] = t[i]
-                kept[list(self.index).index("distance")] += self._offset
-                # and the distance along the route, where the position is
-                self.rows.append(np.append(kept, rows[i, d]))
-                self._next = t[i] + self.period - 1e-9
-
-    def records(self, wheel_radius: float, gear_ratio: float, position=None,
-                altitude_offset: float = 0.0) -> dict:
-        a = np.array(self.rows)
-        cols = {name: a[:, k] for k, name in enumerate(self.index)}
-        route_distance = a[:, -1]
-        measured = {}
-        for src, dst in (("trainer_power", "power"), ("trainer_cadence", "cadence"),
-                         ("trainer_heart_rate", "heart_rate")):
-            if src in cols and np.isfinite(cols[src]).any():
-                measured[dst] = cols[src]
-        rec = records_from_outputs(cols, wheel_radius, gear_ratio, rate_hz=None,
-                                   measured=measured, altitude_offset=altitude_offset)
-        if position is not None:
-            rec["lat"], rec["lon"] = position(route_distance)
-        return rec
-
-    def write(self, path, wheel_radius: float, gear_ratio: float, position=None,
-              altitude_offset: float = 0.0) -> Path | None:
-        """Write the activity (None when the session had fewer than two seconds)."""
-        if len(self.rows) < 2:
-            return None
-        return write_fit_activity(path, self.records(wheel_radius, gear_ratio, position,
-                                                     altitude_offset))
