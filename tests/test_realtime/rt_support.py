@@ -217,14 +217,15 @@ def udp_listener(timeout: float = 2.0):
 
 
 @contextlib.contextmanager
-def served(log_path=None, log_format="csv", fit_path=None, **kw):
-    """A whole serving session (engine + web + log) in a background thread."""
+def served(log_path=None, log_format="csv", options=None, **kw):
+    """A whole serving session (engine + web + log) in a background thread; ``options`` are
+    more ServeOptions (``fit_path``, ``trainer``, ...), ``kw`` the EngineConfig."""
     from velosim.realtime.session import ServeOptions, ServeSession
 
     kw.setdefault("udp_port", 0)
     options = ServeOptions(http_port=0, log_path=str(log_path) if log_path else None,
                            no_log=log_path is None, quiet=True, log_format=log_format,
-                           fit_path=str(fit_path) if fit_path else None)
+                           **(options or {}))
     ready = threading.Event()
     holder: dict = {}
 

@@ -216,8 +216,8 @@ def test_a_served_session_with_resets_is_one_activity_in_episodes(tmp_path, monk
             time.sleep(0.02)
         assert session.telemetry.get("episode") == n
 
-    with served(log_path=log, fit_path=fit, scenario=str(scenario), automatic=True,
-                simulator=simulator, rate_hz=1000.0) as session:
+    with served(log_path=log, options={"fit_path": str(fit)}, scenario=str(scenario),
+                automatic=True, simulator=simulator, rate_hz=1000.0) as session:
         time.sleep(3.5)
         session._on_command({"type": "reset"})
         wait_episode(session, 2)
@@ -279,3 +279,41 @@ def _read_fit(path):
     from test_store.test_fit_activity import read_back
 
     return read_back(path)
+
+
+def test_serve_follows_the_scenarios_power_plan(tmp_path, simulator):
+    """A served session on a scenario with `[trainer] erg`: the software trainer (its own
+    process) is sent the plan's targets in turn, and rides them (ERG)."""
+    from rt_support import served
+
+    port = free_port()
+    emu = subprocess.Popen([sys.executable, "-m", "velosim", "trainer", "emulate", "--listen",
+                            f"127.0.0.1:{port}", "--notify-hz", "10"], stderr=subprocess.PIPE,
+                           text=True)
+    emu_lines, emu_seen = lines_of(emu), []
+    scenario = tmp_path / "erg.toml"
+    scenario.write_text('name = "erg"\n[[route]]\nroad = "asphalt"\nlength = 2000.0\n'
+                        "[trainer]\nerg = [[0, 120], [3, 240]]\n")
+    try:
+        wait_for(emu_lines, emu_seen, r"trainer emulator on")
+        with served(options={"trainer": f"dircon://127.0.0.1:{port}"}, scenario=str(scenario),
+                    automatic=True, simulator=simulator, rate_hz=1000.0, trainer=True,
+                    trainer_watchdog_s=1.0) as session:
+            t_end = time.monotonic() + 60
+            while time.monotonic() < t_end:
+                st = session.trainer.status() if session.trainer else {}
+                if st.get("erg_target_w") == 240 and st.get("power_w") == 240:
+                    break
+                time.sleep(0.2)
+            st = session.trainer.status()
+            session_time = session.telemetry.get("session_time", 0.0)
+    finally:
+        emu.terminate()
+        emu.wait(timeout=20)
+    log = "".join(emu_seen) + rest_of(emu_lines)
+    assert st["mode"] == "erg" and st["erg_plan_steps"] == 2, st
+    assert st["erg_target_w"] == 240 and st["power_w"] == 240, st
+    assert session_time >= 3.0
+    powers = [float(p) for p in re.findall(r"SET_TARGET_POWER \(power ([\d.]+)\)", log)]
+    assert powers == [120.0, 240.0], log[-2000:]
+    assert "INDOOR_BIKE_SIMULATION" not in log

@@ -87,7 +87,8 @@ ADDRESS = Address()
               help="A smart trainer drives the rider: dircon://HOST[:PORT] (Direct Connect) or "
                    "ble://ADDRESS (needs velosim[trainer]); docs/trainer.md.")
 @click.option("--trainer-erg", type=click.FloatRange(0, 2000), default=None, metavar="W",
-              help="ERG mode at this power instead of sending the road's grade.")
+              help="ERG mode at this power instead of the scenario's power plan ([trainer] "
+                   "erg) or the road's grade.")
 @click.option("--trainer-read-only", is_flag=True,
               help="Read the trainer's power; do not request control of its resistance.")
 @click.option("--trainer-watchdog", type=click.FloatRange(0.2, 60), default=3.0,

@@ -501,6 +501,7 @@ class Engine:
         tel["watchdog"] = bool(self.flags & OUT_FLAG_WATCHDOG)
         tel["mode"] = self._mode()
         tel["episode"] = self.episode
+        tel["session_time"] = self.steps * self.dt  # a trainer's power plan runs on it
         return tel
 
     def stats(self) -> dict[str, object]:

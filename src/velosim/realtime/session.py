@@ -61,7 +61,8 @@ class ServeOptions:
         A smart trainer's URL (``dircon://HOST[:PORT]``, ``ble://ADDRESS``): its link runs
         here, in the server, and hands samples to the engine (docs/trainer.md).
     trainer_erg : float or None
-        ERG mode at this power (W) instead of the road as simulation parameters.
+        ERG mode at this power (W) instead of the scenario's power plan (``[trainer] erg``)
+        or the road as simulation parameters.
     trainer_read_only : bool
         Read the trainer's power without requesting control.
     fit_path : str or None
@@ -296,11 +297,18 @@ class ServeSession:
 
     def _start_trainer(self) -> None:
         """The trainer link in this process (outside the engine's loop), and its bridge."""
+        from velosim.scenario.schema import load_scenario
         from velosim.stability.longitudinal import LongitudinalParams
         from velosim.trainer import open_link
         from velosim.trainer.bridge import TrainerBridge
+        from velosim.trainer.erg import PowerPlan
 
         opts = self.options
+        # ERG: --trainer-erg W, else the scenario's power plan (the engine has read the same
+        # file without error), else the road as simulation parameters
+        plan = load_scenario(self.config.scenario).trainer.get("erg")
+        if opts.trainer_erg is not None:
+            plan = [(0.0, opts.trainer_erg)]
 
         def event(text: str) -> None:
             self._event({"time": float(self.telemetry.get("time", 0.0)), "text": text})
@@ -314,7 +322,7 @@ class ServeSession:
         self.trainer = TrainerBridge(
             link, LongitudinalParams(**self.ready.get("longitudinal", {})), to_engine,
             rear_load_fraction=self.ready.get("rear_load_fraction", 0.5),
-            erg_power=opts.trainer_erg)
+            erg_plan=None if plan is None else PowerPlan(plan))
         link.start()
 
     def _write_activity(self) -> None:

@@ -24,7 +24,7 @@ from velosim.nonlinear import STABILITY_MODELS
 #: Keys allowed at the top level and in each table.
 TOP_KEYS = {"name", "description", "bicycle", "vibration", "duration", "step", "output_rate",
             "seed", "longitudinal", "initial", "route", "rider", "upper_body", "rig",
-            "stability"}
+            "stability", "trainer"}
 INITIAL_KEYS = {"speed", "roll", "steer", "heading", "roll_rate", "steer_rate"}
 UPPER_BODY_KEYS = {"mass", "com_height", "inertia", "hip_height"}
 SEGMENT_KEYS = {"road", "iso_class", "length", "grade", "seed", "route"}
@@ -33,6 +33,7 @@ AUTOMATIC_KEYS = {"kind", "target_speed", "lean", "via_rig", "path", "speed_band
                   "path_bandwidth", "preview", "max_crank_torque", "max_brake_torque",
                   "max_steer_torque", "max_lean_torque", "power", "max_power"}
 RECORDED_KEYS = {"kind", "file"}
+TRAINER_KEYS = {"erg"}
 PATH_KINDS = {
     "straight": set(),
     "lane_change": {"offset", "start", "length"},
@@ -53,6 +54,12 @@ MAX_STEPS = 50_000_000
 MAX_ROUTE_LENGTH = 100_000.0
 #: Length of a built-in surface (m), the length of a segment that gives none.
 _BUILTIN_LENGTH = 500.0
+#: A power plan (``[trainer] erg``): most steps, latest start (s, a day), largest power (W, as
+#: the automatic rider's ``power``), shortest step (s: a trainer takes seconds to settle).
+MAX_ERG_STEPS = 10_000
+MAX_ERG_TIME = 86_400.0
+MAX_ERG_POWER = 2500.0
+MIN_ERG_STEP = 1.0
 #: Longest name and description (characters).
 MAX_NAME = 100
 MAX_DESCRIPTION = 10_000
@@ -105,6 +112,7 @@ class Scenario:
     initial: dict[str, float] = field(default_factory=dict)
     upper_body: dict[str, float] = field(default_factory=dict)
     rig: dict[str, float] = field(default_factory=dict)
+    trainer: dict[str, Any] = field(default_factory=dict)
     duration: float | None = None
     stability: str = "linear"
     step: float = 0.001
@@ -232,6 +240,34 @@ def _parse_rider(raw: Any, source: str, base: Path | None) -> RiderSpec:
             settings[key] = _flag(raw, key, "rider", source)
     path = _parse_path(raw.get("path", {"kind": "straight"}), source)
     return RiderSpec("automatic", settings, path, None)
+
+
+def _parse_trainer(raw: Any, source: str) -> dict[str, Any]:
+    """``[trainer]``: ``erg``, a power plan of ``[t, W]`` steps (docs/scenario.md)."""
+    table = _check_keys(raw, TRAINER_KEYS, "trainer", source)
+    if "erg" not in table:
+        return {}
+    plan = table["erg"]
+    if not isinstance(plan, list) or not 0 < len(plan) <= MAX_ERG_STEPS:
+        raise ParameterError("trainer.erg", plan, f"an array of 1 to {MAX_ERG_STEPS:,} steps "
+                             "[t, W] (seconds of the session, watts)", source=source)
+    steps: list[tuple[float, float]] = []
+    for i, step in enumerate(plan):
+        where = f"trainer.erg[{i}]"
+        if not isinstance(step, list) or len(step) != 2:
+            raise ParameterError(where, step, "a step [t, W]: two numbers", source=source)
+        t = _number({f"{where}[0]": step[0]}, f"{where}[0]", "", source, lo=0.0,
+                    hi=MAX_ERG_TIME, unit="s")
+        w = _number({f"{where}[1]": step[1]}, f"{where}[1]", "", source, lo=0.0,
+                    hi=MAX_ERG_POWER, unit="W")
+        if i == 0 and t != 0.0:
+            raise ParameterError(f"{where}[0]", step[0], "0: the plan starts with the session",
+                                 source=source)
+        if i > 0 and not t >= steps[-1][0] + MIN_ERG_STEP:
+            raise ParameterError(f"{where}[0]", step[0], f"a time at least {MIN_ERG_STEP:g} s "
+                                 f"after the step before ({steps[-1][0]:g} s)", source=source)
+        steps.append((t, w))
+    return {"erg": steps}
 
 
 def _parse_initial(raw: Any, source: str) -> dict[str, float]:
@@ -400,6 +436,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>",
 
     route, route_length = _parse_route(data.get("route"), source)
     rider = _parse_rider(data.get("rider", {"kind": "automatic"}), source, base)
+    trainer = _parse_trainer(data.get("trainer", {}), source)
     if duration is not None:
         check_ride_steps(duration, step, source)
     elif rider.kind == "automatic" and route_length is not None:
@@ -409,7 +446,8 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>",
         check_ride_steps(route_length / target, step, source)
     return Scenario(name=name, description=description, bicycle=bicycle, vibration=vibration,
                     route=route, rider=rider, longitudinal=lon, initial=ini,
-                    upper_body=ub, rig=rig, duration=duration, stability=stability, step=step,
+                    upper_body=ub, rig=rig, trainer=trainer, duration=duration,
+                    stability=stability, step=step,
                     output_rate=output_rate, seed=seed, source=source)
 
 

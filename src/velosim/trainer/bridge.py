@@ -12,7 +12,13 @@ in the engine's loop:
   :class:`~velosim.trainer.resistance.SimulationSchedule` decides whether to send them (at
   most 2 Hz, only on a change of more than one resolution step; at once after a
   reconnection);
-- in ERG mode (``erg_power``) Set Target Power is sent once per connection instead;
+- in ERG mode (``erg_plan``, a :class:`~velosim.trainer.erg.PowerPlan`: a scenario's
+  ``[trainer] erg`` or a constant ``erg_power``) Set Target Power is sent instead, each time
+  the plan's target at the telemetry's session time, as the trainer can take it
+  (:func:`~velosim.trainer.erg.target_on_the_wire`: its Supported Power Range and increment,
+  1 W), differs from the one last tried on this connection; so once per step of the plan and
+  once after each reconnection. A target the trainer refuses is reported, and not tried
+  again until the target changes;
 - :meth:`status` is the trainer's part of ``/status`` and the page.
 """
 
@@ -24,6 +30,7 @@ import time
 from collections.abc import Callable
 
 from velosim.stability.longitudinal import LongitudinalParams
+from velosim.trainer.erg import PowerPlan, target_on_the_wire
 from velosim.trainer.link import TrainerLink
 from velosim.trainer.resistance import SimulationSchedule, simulation_parameters
 
@@ -44,6 +51,8 @@ class TrainerBridge:
         The scenario's headwind, m/s.
     erg_power : float, optional
         ERG mode at this target power (W) instead of simulation parameters.
+    erg_plan : PowerPlan, optional
+        ERG mode following this power plan (in place of ``erg_power``).
     rate_hz : float
         Most simulation parameter sets a second.
     """
@@ -51,20 +60,24 @@ class TrainerBridge:
     def __init__(self, link: TrainerLink, longitudinal: LongitudinalParams,
                  to_engine: Callable[[dict], None], rear_load_fraction: float = 0.5,
                  headwind: float = 0.0, erg_power: float | None = None, rate_hz: float = 2.0,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic,
+                 erg_plan: PowerPlan | None = None):
         self.link = link
         self.longitudinal = longitudinal
         self.to_engine = to_engine
         self.rear_load_fraction = float(rear_load_fraction)
         self.headwind = float(headwind)
-        self.erg_power = erg_power
+        self.erg_plan = erg_plan if erg_plan is not None or erg_power is None \
+            else PowerPlan.constant(erg_power)
         self.schedule = SimulationSchedule(rate_hz)
         self.clock = clock
         self.clipped: list[str] = []
         self.sent = 0
         self._connects_seen = 0
         self._sending: asyncio.Task | None = None
-        self._erg_connect = -1
+        self._erg_tried: tuple[int, float] | None = None  # (connection, target) last tried
+        self._erg_why = ""
+        self.erg_target: float | None = None  # the target last acknowledged, W
         link.on_data = self._on_data
 
     def _on_data(self, sample: dict) -> None:
@@ -79,11 +92,8 @@ class TrainerBridge:
         if self.link.connects != self._connects_seen:
             self._connects_seen = self.link.connects
             self.schedule.reset()
-        if self.erg_power is not None:
-            if self._erg_connect != self.link.connects:
-                self._erg_connect = self.link.connects
-                self._sending = asyncio.get_running_loop().create_task(
-                    self.link.set_target_power(self.erg_power))
+        if self.erg_plan is not None:
+            self._erg(telemetry)
             return
         grade = telemetry.get("grade")
         if grade is None:
@@ -93,6 +103,24 @@ class TrainerBridge:
         now = self.clock()
         if self.schedule.due(values, now):
             self._sending = asyncio.get_running_loop().create_task(self._send(values, now))
+
+    def _erg(self, telemetry: dict) -> None:
+        """Set Target Power when the plan's target (as the trainer takes it) has changed."""
+        t = telemetry.get("session_time", telemetry.get("time", 0.0))
+        target, why = target_on_the_wire(self.erg_plan.target_at(float(t)),
+                                         self.link.power_range)
+        if self._erg_tried == (self.link.connects, target):
+            return
+        if why and why != self._erg_why:
+            self.link.event(f"trainer: ERG: {why}; {target:g} W sent")
+        self._erg_why = why
+        self._erg_tried = (self.link.connects, target)
+        self._sending = asyncio.get_running_loop().create_task(self._send_power(target))
+
+    async def _send_power(self, target: float) -> None:
+        if await self.link.set_target_power(target):
+            self.erg_target = target
+            self.sent += 1
 
     async def _send(self, values: dict[str, float], now: float) -> None:
         if await self.link.set_simulation(values):
@@ -111,8 +139,13 @@ class TrainerBridge:
 
     def status(self) -> dict[str, object]:
         st = self.link.status()
-        st["mode"] = "erg" if self.erg_power is not None else "simulation"
-        st["simulation_sets_sent"] = self.sent
+        st["mode"] = "erg" if self.erg_plan is not None else "simulation"
+        if self.erg_plan is not None:
+            st["erg_plan_steps"] = len(self.erg_plan)
+            st["erg_target_w"] = self.erg_target
+            st["target_powers_sent"] = self.sent
+        else:
+            st["simulation_sets_sent"] = self.sent
         st["clipped"] = list(self.clipped)
         return st
 

@@ -6,7 +6,8 @@ Machine Service on a TCP port, as a Direct Connect trainer does:
 - Fitness Machine Feature (read): cadence, power measurement, total distance, elapsed time;
   target settings power, resistance level, indoor bike simulation parameters, wheel
   circumference;
-- Supported Power Range (read): 0 to 2000 W in steps of 1 W;
+- Supported Power Range (read): 0 to 2000 W in steps of 1 W by default (``power_range``); a
+  Set Target Power outside it is answered Invalid Parameter;
 - Indoor Bike Data (notify, ``notify_hz``, 4 Hz by default): instantaneous speed of the
   :class:`~velosim.trainer.flywheel.Flywheel` (whose speed answers the simulation parameters
   received, so a steeper grade slows it), cadence, power, total distance, elapsed time;
@@ -76,7 +77,7 @@ FEATURE_VALUE = MachineFeature.of(
     ("cadence", "power_measurement", "total_distance", "elapsed_time"),
     ("power_target", "resistance_target", "indoor_bike_simulation_parameters",
      "wheel_circumference")).encode()
-POWER_RANGE_VALUE = SupportedRange(0.0, 2000.0, 1.0).encode(gatt.SUPPORTED_POWER_RANGE)
+DEFAULT_POWER_RANGE = SupportedRange(0.0, 2000.0, 1.0)
 
 #: Simulation parameters before a client sends any (FTMS common defaults: still air, flat,
 #: Crr 0.004, Cw 0.51 kg/m).
@@ -116,11 +117,14 @@ class TrainerEmulator:
         Answer Request Control with Control Not Permitted.
     on_log : callable, optional
         ``on_log(text)`` for every message received and every change.
+    power_range : SupportedRange
+        The Supported Power Range it reports and holds Set Target Power to.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 36866, power: float = 200.0,
                  cadence: float = 90.0, mass: float = 85.0, notify_hz: float = 4.0,
-                 refuse_control: bool = False, on_log: Callable[[str], None] | None = None):
+                 refuse_control: bool = False, on_log: Callable[[str], None] | None = None,
+                 power_range: SupportedRange = DEFAULT_POWER_RANGE):
         self.host = host
         self.port = int(port)
         self.rider_power = float(power)
@@ -128,6 +132,7 @@ class TrainerEmulator:
         self.flywheel = Flywheel(mass)
         self.notify_hz = float(notify_hz)
         self.refuse_control = refuse_control
+        self.power_range = power_range
         self.on_log = on_log
         self.simulation = dict(DEFAULT_SIMULATION)
         self.target_power: float | None = None
@@ -289,7 +294,8 @@ class TrainerEmulator:
             if not props & PROP_READ:
                 self._reply(client, msg, ResponseCode.CHARACTERISTIC_OPERATION_NOT_SUPPORTED)
                 return
-            value = FEATURE_VALUE if target == FEATURE else POWER_RANGE_VALUE
+            value = FEATURE_VALUE if target == FEATURE else \
+                self.power_range.encode(gatt.SUPPORTED_POWER_RANGE)
             self._reply(client, msg, ResponseCode.SUCCESS, uuid_body(target, value))
         elif t == MessageType.ENABLE_CHARACTERISTIC_NOTIFICATIONS:
             if not props & PROP_NOTIFY:
@@ -354,7 +360,8 @@ class TrainerEmulator:
             self.started = False
             self._status(MachineStatus(StatusCode.STOPPED_OR_PAUSED_BY_USER, p))
         elif op is OpCode.SET_TARGET_POWER:
-            if not 0 <= p["power"] <= 2000:
+            r = self.power_range
+            if not r.minimum <= p["power"] <= r.maximum:
                 return ResultCode.INVALID_PARAMETER
             self.target_power = p["power"]
             self._status(MachineStatus(StatusCode.TARGET_POWER_CHANGED, p))

@@ -142,7 +142,8 @@ class TrainerLink:
         self._task: asyncio.Task | None = None
 
     # -- events -------------------------------------------------------------------------------
-    def _event(self, text: str) -> None:
+    def event(self, text: str) -> None:
+        """Report ``text`` (kept in :attr:`events`, handed to ``on_event``)."""
         self.events.append((time.time(), text))
         if self.on_event is not None:
             with contextlib.suppress(Exception):
@@ -206,13 +207,13 @@ class TrainerLink:
         elif status.code in (StatusCode.RESET, StatusCode.STOPPED_BY_SAFETY_KEY,
                              StatusCode.STOPPED_OR_PAUSED_BY_USER,
                              StatusCode.STARTED_OR_RESUMED_BY_USER):
-            self._event(f"trainer: {status.describe()}")
+            self.event(f"trainer: {status.describe()}")
 
     def _go_read_only(self, reason: str) -> None:
         if not self.read_only:
             self.read_only = True
             self.read_only_reason = reason
-            self._event(f"trainer: {reason}; riding read-only (power and cadence are read, "
+            self.event(f"trainer: {reason}; riding read-only (power and cadence are read, "
                         "the resistance is the trainer's own)")
 
     # -- sample for the rider -----------------------------------------------------------------
@@ -289,11 +290,11 @@ class TrainerLink:
                 resp = await asyncio.wait_for(fut, self.response_timeout)
             except TransportError as exc:
                 self.problems["control_write_failed"] += 1
-                self._event(f"trainer: {request.op.name} not written ({exc})")
+                self.event(f"trainer: {request.op.name} not written ({exc})")
                 return None
             except TimeoutError:
                 self.problems["control_no_indication"] += 1
-                self._event(f"trainer: no response to {request.op.name} within "
+                self.event(f"trainer: no response to {request.op.name} within "
                             f"{self.response_timeout:g} s")
                 return None
             finally:
@@ -302,7 +303,7 @@ class TrainerLink:
         if not resp.ok:
             self.problems["control_refused"] += 1
             if request.op is not OpCode.REQUEST_CONTROL:
-                self._event(f"trainer: {resp.describe()} ({resp.result.text})")
+                self.event(f"trainer: {resp.describe()} ({resp.result.text})")
             if resp.result is ResultCode.CONTROL_NOT_PERMITTED and \
                     request.op is not OpCode.REQUEST_CONTROL:
                 self._go_read_only(f"the trainer refused {request.op.name} "
@@ -367,7 +368,7 @@ class TrainerLink:
             await t.subscribe(CONTROL)
         self.connects += 1
         self.state = "streaming"
-        self._event(f"trainer: connected to {t.address}")
+        self.event(f"trainer: connected to {t.address}")
         if self.want_control and not has_control:
             self._go_read_only("the trainer has no Control Point")
         elif self.want_control:
@@ -393,15 +394,15 @@ class TrainerLink:
                 self._stale = True
                 self.watchdog_trips += 1
                 self.state = "stale"
-                self._event(f"trainer: no Indoor Bike Data for {self.watchdog_s:g} s; "
+                self.event(f"trainer: no Indoor Bike Data for {self.watchdog_s:g} s; "
                             "rider drive at zero")
             elif age <= self.watchdog_s and self._stale and self.last_rx is not None:
                 self._stale = False
                 self.state = "streaming"
-                self._event("trainer: Indoor Bike Data arriving; rider drive from the trainer")
+                self.event("trainer: Indoor Bike Data arriving; rider drive from the trainer")
             started_long_ago = now - started > 2 * self.watchdog_s
             if age > 2 * self.watchdog_s and started_long_ago:
-                self._event(f"trainer: nothing for {2 * self.watchdog_s:g} s; reconnecting")
+                self.event(f"trainer: nothing for {2 * self.watchdog_s:g} s; reconnecting")
                 return
 
     async def run(self) -> None:
@@ -418,7 +419,7 @@ class TrainerLink:
                 # failing to connect, or failing after it (discovery, a dropped connection)
                 self.problems["session_failed" if self._up else "connect_failed"] += 1
                 self.last_error = str(exc)
-                self._event(f"trainer: {exc}")
+                self.event(f"trainer: {exc}")
             finally:
                 with contextlib.suppress(Exception):
                     await self.transport.close()
@@ -427,7 +428,7 @@ class TrainerLink:
             if not self._stale:
                 self._stale = True
                 self.watchdog_trips += 1
-                self._event(f"trainer: {self.transport.address} lost; rider drive at zero; "
+                self.event(f"trainer: {self.transport.address} lost; rider drive at zero; "
                             f"reconnecting")
             self.state = "reconnecting"
             if self._up:  # a connection that was up has gone; a refused attempt is counted above
