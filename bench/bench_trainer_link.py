@@ -1,17 +1,25 @@
 """Trainer link benchmark: what a smart trainer adds to the 1 kHz loop's tick work.
 
-Run ``python bench/bench_trainer_link.py [--seconds 20] [--rounds 2]``. Target (issue 12): the
-trainer adds no more than 5 us to the p99 of the engine's tick work (the link runs in the
-server process; the engine only takes its samples off the channel and computes the drive).
+Run ``python bench/bench_trainer_link.py [--steps 50000] [--interleaved-rounds 9] [--serve
+[--seconds 20] [--rounds 2]]``. Target (issue 12): the trainer adds no more than 5 us to the
+p99 of the engine's tick work (the link runs in the server process; the engine only takes its
+samples off the channel and computes the drive).
 
 Two measurements:
 
-1. **Interleaved, in one process** (the figure for the target): two engines on the built-in
-   demo, the same automatic rider, one without a trainer (the baseline: the rider pedals) and
-   one driven by a trainer (its drive fed a sample every 100 steps, a 10 Hz trainer at 1 kHz,
-   through the engine's own channel handler); their steps alternate, each timed, 200,000
-   each; the p50/p99/p99.9 of both and their difference. Alternating cancels the machine's
-   load, which swamps a few microseconds in any sequential comparison.
+1. **Interleaved, in one process** (the figure for the target): three engines on the built-in
+   demo with the same automatic rider: a baseline without a trainer (the rider pedals its
+   150 W), its identical twin (their difference is the measurement's noise floor), and one
+   driven by a trainer (its drive fed a sample every 100 steps, a 10 Hz trainer at 1 kHz,
+   through the engine's own channel handler, of the same power at the wheel: all ride the
+   same road at the same speed). Their steps interleave, the order rotating every step, each
+   timed, in ``--interleaved-rounds`` rounds (9) of ``--steps`` (50,000) each: the
+   p50/p99/p99.9 of each engine in each round; the median over the rounds of the p99
+   differences from the baseline, with their interquartile range and range, and the
+   differences of the pooled p99s; the load average before and after. Interleaving cancels
+   the machine's load, which swamps a few microseconds in any sequential comparison; the
+   median of several rounds' p99s is robust to the one round a burst of load lands in, where
+   one p99 of one long run is not; the twin says how far apart two identical loops come out.
 2. **End to end** (``--serve``): ``velosim serve --automatic`` for ``--seconds``, without and
    with ``--trainer dircon://`` to the software trainer (a separate process), alternately;
    the engine's tick-work p99 from its final statistics. On a loaded machine these vary by
@@ -45,8 +53,18 @@ def serve(seconds: float, trainer: str | None) -> dict:
     return json.loads(out.stdout)
 
 
-def interleaved(n: int = 200_000, rt_priority: int = 10) -> None:
+def _spread(x) -> str:
+    import numpy as np
+
+    q1, q3 = np.percentile(x, (25, 75))
+    return (f"median {np.median(x):+.2f} us (interquartile {q1:+.2f} to {q3:+.2f}, range "
+            f"{np.min(x):+.2f} to {np.max(x):+.2f})")
+
+
+def interleaved(n: int = 50_000, rounds: int = 9, rt_priority: int = 10) -> None:
+    import gc
     import os
+    import timeit
 
     import numpy as np
 
@@ -62,57 +80,83 @@ def interleaved(n: int = 200_000, rt_priority: int = 10) -> None:
     from velosim.realtime.channel import Channel, channel_pair
     from velosim.realtime.config import EngineConfig
     from velosim.realtime.engine import Engine
+    from velosim.scenario.schema import load_scenario
 
-    engines = []
-    for trainer in (False, True):
-        a, _b = channel_pair()
-        cfg = EngineConfig(udp_port=0, automatic=True, trainer=trainer)
-        engines.append((Engine(cfg, Channel(a)), _b))
-    base, drive = engines[0][0], engines[1][0]
-    for e in (base, drive):
+    keep = []  # the channels' other ends, kept open
+
+    def engine(trainer: bool) -> Engine:
+        a, b = channel_pair()
+        keep.append(b)
+        e = Engine(EngineConfig(udp_port=0, automatic=True, trainer=trainer), Channel(a))
         e._warm_up()
-    sample = {"fresh": True, "power": 200.0, "cadence": 90.0, "speed": 8.0, "heart_rate": None}
+        return e
+
+    # two baselines (the second measures the noise floor: two identical engines differ by
+    # that much) and one engine driven by the trainer
+    base, twin, drive = engine(False), engine(False), engine(True)
+    # the trainer's power at the wheel is the baseline rider's: the demo's 150 W at the crank
+    # times the chain's efficiency, so that all ride the same road at the same speed and
+    # differ only in where the drive comes from
+    crank_power = load_scenario(None).rider.settings["power"]
+    wheel_power = crank_power * drive.sim.model.longitudinal.chain_efficiency
+    sample = {"fresh": True, "power": wheel_power, "cadence": 90.0, "speed": 8.0,
+              "heart_rate": None}
     clock = time.perf_counter_ns
-    t_base = np.empty(n, dtype=np.int64)
-    t_drive = np.empty(n, dtype=np.int64)
-    def timed_drive() -> int:
+
+    def timed(e: Engine, i: int) -> int:
         t0 = clock()
-        if i % 100 == 0:  # what _read_channel does with a "trainer" message
+        if e is drive and i % 100 == 0:  # what _read_channel does with a "trainer" message
             drive.trainer.update(sample, t0)
-        drive._step(False, t0)
+        e._step(False, t0)
         return clock() - t0
 
-    def timed_base() -> int:
-        t0 = clock()
-        base._step(False, t0)
-        return clock() - t0
+    order = [base, twin, drive]
 
-    for i in range(n):
-        # which goes first alternates, so that neither profits from the other's cache
-        if i % 2:
-            t_base[i] = timed_base()
-            t_drive[i] = timed_drive()
-        else:
-            t_drive[i] = timed_drive()
-            t_base[i] = timed_base()
-        if i % 20_000 == 0:  # start the ride again before the demo route ends
-            base.sim.reset()
-            drive.sim.reset()
-    import timeit
+    def one_round() -> np.ndarray:
+        times = np.empty((3, n), dtype=np.int64)
+        for i in range(n):
+            # the order rotates every step: each engine is first, second and third as often
+            for k in range(3):
+                e = order[(i + k) % 3]
+                times[order.index(e), i] = timed(e, i)
+            if i % 20_000 == 0:  # start the ride again before the demo route ends
+                for e in order:
+                    e.sim.reset()
+        return times
 
+    # as Engine.run does before its loop: what was allocated so far is never scanned again
+    gc.collect()
+    gc.freeze()
     d = drive.trainer
     k = 200_000
     per_torque = timeit.timeit(lambda: d.crank_torque(7.0, d.rx_ns), number=k) / k * 1e6
     per_update = timeit.timeit(lambda: d.update(sample, d.rx_ns), number=k // 10) / (k // 10) * 1e6
     print(f"the trainer's own work: crank torque {per_torque:.3f} us a step, a sample "
           f"{per_update:.3f} us (at 10 Hz: {per_update / 100:.4f} us a step)")
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     qs = (50, 99, 99.9)
-    pb = np.percentile(t_base, qs) / 1e3
-    pd = np.percentile(t_drive, qs) / 1e3
-    print(f"interleaved steps, {n} each (us): baseline p50/p99/p99.9 "
-          f"{pb[0]:.2f}/{pb[1]:.2f}/{pb[2]:.2f}, with the trainer "
-          f"{pd[0]:.2f}/{pd[1]:.2f}/{pd[2]:.2f}; the trainer adds {pd[1] - pb[1]:+.2f} us at "
-          f"p99 (target <= 5 us); speed {drive.outputs['speed']:.2f} m/s on 200 W")
+    per_round, pooled = [], []
+    for r in range(rounds):
+        times = one_round()
+        pooled.append(times)
+        p = np.percentile(times, qs, axis=1).T / 1e3  # (engine, quantile)
+        per_round.append(p)
+        q = ["/".join(f"{x:.2f}" for x in row) for row in p]
+        print(f"round {r + 1}/{rounds}, {n} steps each (us, p50/p99/p99.9): baseline {q[0]}, "
+              f"twin {q[1]}, trainer {q[2]}; p99 trainer {p[2, 1] - p[0, 1]:+.2f}, twin "
+              f"{p[1, 1] - p[0, 1]:+.2f}", flush=True)
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    p = np.array(per_round)
+    allp = np.percentile(np.concatenate(pooled, axis=1), qs, axis=1).T / 1e3
+    print(f"p99 added by the trainer: {_spread(p[:, 2, 1] - p[:, 0, 1])} over {rounds} rounds; "
+          f"pooled {allp[2, 1] - allp[0, 1]:+.2f} us")
+    print(f"p99 of an identical twin (the noise floor): {_spread(p[:, 1, 1] - p[:, 0, 1])}; "
+          f"pooled {allp[1, 1] - allp[0, 1]:+.2f} us")
+    print(f"p50 added by the trainer: {_spread(p[:, 2, 0] - p[:, 0, 0])}; twin "
+          f"{_spread(p[:, 1, 0] - p[:, 0, 0])}")
+    print(f"target: the trainer adds <= 5 us at p99; speeds {base.outputs['speed']:.2f} m/s "
+          f"(rider, {crank_power:g} W at the crank) and {drive.outputs['speed']:.2f} m/s "
+          f"(trainer, {wheel_power:.1f} W at the wheel)")
 
 
 def main() -> None:
@@ -122,8 +166,12 @@ def main() -> None:
     ap.add_argument("--serve", action="store_true", help="Also the end-to-end runs.")
     ap.add_argument("--rt-priority", type=int, default=10,
                     help="SCHED_FIFO priority of the interleaved measurement (0: normal).")
+    ap.add_argument("--steps", type=int, default=50_000,
+                    help="Interleaved steps of each engine in a round.")
+    ap.add_argument("--interleaved-rounds", type=int, default=9,
+                    help="Rounds of the interleaved measurement (the median of their p99s).")
     args = ap.parse_args()
-    interleaved(rt_priority=args.rt_priority)
+    interleaved(args.steps, args.interleaved_rounds, args.rt_priority)
     if not args.serve:
         return
     port = free_port()
