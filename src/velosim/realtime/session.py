@@ -61,7 +61,8 @@ class ServeOptions:
         A smart trainer's URL (``dircon://HOST[:PORT]``, ``ble://ADDRESS``): its link runs
         here, in the server, and hands samples to the engine (docs/trainer.md).
     trainer_erg : float or None
-        ERG mode at this power (W) instead of the road as simulation parameters.
+        ERG mode at this power (W) instead of the scenario's power plan (``[trainer] erg``)
+        or the road as simulation parameters.
     trainer_read_only : bool
         Read the trainer's power without requesting control.
     fit_path : str or None
@@ -98,11 +99,14 @@ class ServeSession:
         self.final_stats: dict | None = None
         self.events: deque[dict] = deque(maxlen=50)
         self.started = time.time()
+        #: wall-clock time of the session's time 0 (the engine's first step), set when the
+        #: engine is ready; the logs' sidecar "started" and the FIT activity's start
+        self.session_start: float | None = None
         self.telemetry: dict = {}
         self.error: str | None = None
         self.stop_signal: str | None = None
         self.trainer = None  # velosim.trainer.bridge.TrainerBridge
-        self.activity = None  # velosim.store.fit_activity.ActivityRecorder
+        self.activity = None  # velosim.store.fit_recorder.ActivityRecorder
         self.runtime_file = None
         self.browser_opened: bool | None = None
         self._done: asyncio.Event | None = None
@@ -244,13 +248,16 @@ class ServeSession:
             if self.ready is None:
                 self.ready = {}
                 return self.status()
+            self.session_start = time.time()  # the engine steps from now on
             for kind, payload in early:
                 if kind == "event":
                     self._event(payload)
             meta = {"rate_hz": self.ready["rate_hz"], "log_rate_hz": self.config.log_rate_hz,
                     "scenario": self.ready["scenario"],
                     "surfaces": self.ready.get("surfaces", {}),
-                    "start": self.ready.get("start"), "config": self.ready.get("config", {})}
+                    "start": self.ready.get("start"), "config": self.ready.get("config", {}),
+                    "started": time.strftime("%Y-%m-%dT%H:%M:%S%z",
+                                             time.localtime(self.session_start))}
             self.logs = [open_session_log(path, fmt, self.ready["columns"],
                                           self.ready["units"], meta)
                          for path, fmt in log_paths]
@@ -260,7 +267,7 @@ class ServeSession:
                      "scenario": self.ready["scenario"], "start": self.ready.get("start")}
             self.web.hello = hello
             if opts.fit_path:
-                from velosim.store.fit_activity import ActivityRecorder
+                from velosim.store.fit_recorder import ActivityRecorder
 
                 self.activity = ActivityRecorder(self.ready["columns"])
             if opts.trainer:
@@ -290,11 +297,18 @@ class ServeSession:
 
     def _start_trainer(self) -> None:
         """The trainer link in this process (outside the engine's loop), and its bridge."""
+        from velosim.scenario.schema import load_scenario
         from velosim.stability.longitudinal import LongitudinalParams
         from velosim.trainer import open_link
         from velosim.trainer.bridge import TrainerBridge
+        from velosim.trainer.erg import PowerPlan
 
         opts = self.options
+        # ERG: --trainer-erg W, else the scenario's power plan (the engine has read the same
+        # file without error), else the road as simulation parameters
+        plan = load_scenario(self.config.scenario).trainer.get("erg")
+        if opts.trainer_erg is not None:
+            plan = [(0.0, opts.trainer_erg)]
 
         def event(text: str) -> None:
             self._event({"time": float(self.telemetry.get("time", 0.0)), "text": text})
@@ -308,11 +322,14 @@ class ServeSession:
         self.trainer = TrainerBridge(
             link, LongitudinalParams(**self.ready.get("longitudinal", {})), to_engine,
             rear_load_fraction=self.ready.get("rear_load_fraction", 0.5),
-            erg_power=opts.trainer_erg)
+            erg_plan=None if plan is None else PowerPlan(plan))
         link.start()
 
     def _write_activity(self) -> None:
-        """The session as a FIT activity (positions when it rode one imported route)."""
+        """The session as a FIT activity (positions when it rode one imported route), its
+        records at the wall-clock times they were ridden (from :attr:`session_start`)."""
+        from datetime import UTC, datetime
+
         from velosim.errors import VelosimError as _Error
 
         position, offset = None, 0.0
@@ -326,8 +343,10 @@ class ServeSession:
         except _Error:
             pass
         lon = self.ready.get("longitudinal", {})
+        start = None if self.session_start is None else \
+            datetime.fromtimestamp(self.session_start, UTC)
         written = self.activity.write(self.options.fit_path, self.ready.get("wheel_radius", 0.3),
-                                      lon.get("gear_ratio", 2.5), position, offset)
+                                      lon.get("gear_ratio", 2.5), position, offset, start)
         if written is not None:
             self._event({"time": float(self.telemetry.get("time", 0.0)),
                          "text": f"FIT activity written to {written}"})
