@@ -11,9 +11,11 @@ speeds are roots of smooth functions of v found with Brent's method to 1e-13 m/s
 
 Meijaard 2007 Sec. 5 and Table 2 give these for the benchmark bicycle.
 
-Two independent paths give the eigenvalues: `eigenvalues` solves the quartic in compiled
-code (`velosim.stability.quartic`, batched over speeds and designs: `design_eigenvalues`),
-and `companion_eigenvalues`, the reference, hands its companion matrices to LAPACK. The tests
+Two independent paths give the eigenvalues: `eigenvalues` solves the quartic (for one
+bicycle in NumPy, `velosim.stability.quartic_numpy`, which starts without Numba; batched over
+designs in compiled code, `velosim.stability.quartic`: `design_eigenvalues`; the two give the
+same roots bit for bit), and `companion_eigenvalues`, the reference, hands its companion
+matrices to LAPACK. The tests
 hold one against the other; `critical_speeds` uses the reference path throughout, so that
 the batched critical speeds (`velosim.stability.critical`) are checked against a method that
 shares nothing with them but the matrices.
@@ -28,7 +30,7 @@ import numpy as np
 
 from velosim.errors import ParameterError
 from velosim.params.bicycle import Bicycle
-from velosim.stability.quartic import speed_quartic_roots
+from velosim.stability.quartic_numpy import speed_quartic_roots as one_design_roots
 from velosim.stability.whipple import WhippleMatrices, benchmark_matrices, design_matrices
 
 #: Names of the modes, in the column order of `mode_eigenvalues`.
@@ -38,7 +40,7 @@ _XTOL = 1e-13
 
 
 def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -> np.ndarray:
-    """The four eigenvalues of A(v) at each speed, from the compiled quartic solver.
+    """The four eigenvalues of A(v) at each speed, from the quartic solver.
 
     Parameters
     ----------
@@ -52,7 +54,8 @@ def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -
     -------
     ndarray of complex, shape speeds.shape + (4,)
         The eigenvalues of A(v) (`state_space`): the roots of its characteristic quartic
-        (`speed_polynomial`, `velosim.stability.quartic`), sorted per speed into modes as in
+        (`speed_polynomial`; `velosim.stability.quartic_numpy`, NumPy alone: no Numba to
+        import, no kernel to load), sorted per speed into modes as in
         `MODE_NAMES`: caster, capsize, weave, weave (see `sort_modes`). They agree with the
         reference `companion_eigenvalues` to about 1e-13 relative (the tests).
 
@@ -70,7 +73,7 @@ def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -
     """
     v = np.asarray(speeds, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported just below
-        ev = speed_quartic_roots(speed_polynomial(benchmark_matrices(bike), bike.g, grade), v)
+        ev = one_design_roots(speed_polynomial(benchmark_matrices(bike), bike.g, grade), v)
     _check_finite_roots(ev, v, speeds)
     return ev
 
@@ -124,6 +127,8 @@ def design_eigenvalues(designs, speeds: float | np.ndarray, grade: float = 0.0) 
     >>> design_eigenvalues(values, np.linspace(0, 10, 5)).shape
     (2, 5, 4)
     """
+    from velosim.stability.quartic import speed_quartic_roots  # compiled (Numba): many designs
+
     v = np.asarray(speeds, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         table = speed_polynomial(design_matrices(designs), np.asarray(designs["g"], float), grade)

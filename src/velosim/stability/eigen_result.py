@@ -1,8 +1,8 @@
 """An eigenvalue sweep over speeds as a result object: named columns with units, a DataFrame,
 a notebook table.
 
-``eigen_sweep(bike, speeds)`` is ``eigenvalues(bike, speeds)`` (one batched LAPACK call) kept
-together with its speeds, grade and bicycle, in the mode order of ``MODE_NAMES`` (caster,
+``eigen_sweep(bike, speeds)`` is ``eigenvalues(bike, speeds)`` (the quartic at every speed at
+once) kept together with its speeds, grade and bicycle, in the mode order of ``MODE_NAMES`` (caster,
 capsize, weave, weave; Meijaard 2007 Fig. 3). Below the double-root speed the two weave roots
 are real; above it they are a complex pair, upper imaginary part first.
 """
