@@ -38,3 +38,20 @@ def test_suffix_is_kept_for_format_sniffing(tmp_path):
     with atomic_path(tmp_path / "plot.png") as tmp:
         assert tmp.suffix == ".png"
         tmp.write_bytes(b"\x89PNG")
+
+
+def test_a_missing_directory_is_an_error_and_is_not_created(tmp_path):
+    """Issue 9: ``atomic_path`` made missing parents (as root, /nonexistent/x.csv created
+    /nonexistent). Every writer goes through it; now a missing directory is an error."""
+    target = tmp_path / "missing" / "deeper" / "out.csv"
+    with pytest.raises(FileNotFoundError, match="no such directory") as info:
+        atomic_write_text(target, "x")
+    assert info.value.filename == str(target.parent)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_file_in_the_way_is_an_error(tmp_path):
+    (tmp_path / "file").write_text("in the way")
+    with pytest.raises(FileNotFoundError, match="not a directory"):
+        atomic_write_text(tmp_path / "file" / "out.csv", "x")
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]

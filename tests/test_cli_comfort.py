@@ -83,7 +83,7 @@ def test_evaluate_settle_leaves_out_the_start(ride_csv, capsys):
     assert out["a_w"] != pytest.approx(evaluate(az, fs, "Wk").a_w, rel=1e-9)
     assert run(["comfort", "evaluate", str(path), "--column", "az", "--rate", "1000",
                 "--settle", "-1"]) == 2
-    assert "--settle = -1.0" in capsys.readouterr().err
+    assert "--settle = '-1': expected a settling time in [0, 86400] s" in capsys.readouterr().err
 
 
 def test_evaluate_text_output(ride_csv, capsys):

@@ -198,7 +198,25 @@ def test_unwritable_out_dir_is_refused_before_the_ride(tmp_path, capsys):
     assert captured.out == ""  # refused before riding: no summary
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("velosim: error: --out") and \
-        "Not a directory" in lines[0]
+        f"({blocker} is not a directory)" in lines[0]
+
+
+def test_out_dir_is_made_one_level_deep_never_its_missing_parents(tmp_path, capsys):
+    """`--out DIR` makes DIR (docs/ride.md), not a tree for a typo (issue 9: as root,
+    /nonexistent/... made /nonexistent)."""
+    deep = tmp_path / "missing" / "run"
+    assert run(["ride", "--json", "--out", str(deep)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1
+    assert f"({tmp_path / 'missing'} does not exist)" in captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_fit_into_a_missing_directory_is_refused_before_the_ride(tmp_path, capsys):
+    assert run(["ride", "--json", "--fit", str(tmp_path / "missing" / "r.fit")]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and "--fit" in captured.err and "does not exist" in captured.err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_failed_write_leaves_neither_file(tmp_path, capsys):

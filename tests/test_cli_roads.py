@@ -161,8 +161,31 @@ def test_an_unwritable_output_is_a_one_line_error(dbpath, tmp_path, argv, capsys
     argv = [a.format(blocked=blocked) for a in argv]
     assert run(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith(f"velosim: error: {blocked}/")
-    assert "cannot write" in err[0]
+    # refused when the command line is read: the option, the path and why
+    assert len(err) == 1 and err[0].startswith("velosim: error: ")
+    assert f"{blocked}/" in err[0] and f"({blocked} is not a directory)" in err[0]
+
+
+@pytest.mark.parametrize("argv", [
+    ["roads", "export", "asphalt", "{missing}/x.csv", "--format", "csv"],
+    ["roads", "export", "asphalt", "{missing}/x.erd", "--format", "erd"],
+    ["roads", "hf", "asphalt", "--base", "1", "--out", "{missing}/dir/hf.csv"],
+    ["roads", "show", "asphalt", "--plot", "{missing}/a.png"],
+    ["roads", "list", "--db", "{missing}/roads.sqlite"],
+    ["comfort", "ride", "--road", "asphalt", "--speed", "4", "--db", "{missing}/r.sqlite"],
+])
+def test_an_output_in_a_missing_directory_is_refused_and_nothing_is_made(dbpath, tmp_path,
+                                                                        argv, capsys):
+    """Issue 9: as root, `roads export /nonexistent/x.csv` and `roads hf --out
+    /nonexistent/dir/hf.csv` created /nonexistent/. Now: one line naming the option, the path
+    and the missing directory, before anything runs; no directory made, no database opened."""
+    missing = tmp_path / "nonexistent"
+    argv = [a.format(missing=missing) for a in argv]
+    assert run(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("velosim: error: ") and "does not exist" in err[0]
+    assert captured.out == "" and not missing.exists() and not dbpath.exists()
 
 
 def test_reimporting_a_name_hints_at_delete_or_replace(tmp_path, dbpath, capsys):

@@ -201,12 +201,17 @@ def test_http_port_in_use_is_a_one_line_error(capsys):
 
 
 @pytest.mark.parametrize("where, needle", [("under_a_file", "session log's directory"),
-                                           ("a_directory", "is a directory")])
+                                           ("a_directory", "is a directory"),
+                                           ("in_a_missing_directory", "nonexistent does not "
+                                                                      "exist")])
 def test_unwritable_log_is_a_one_line_error_before_the_engine_starts(capsys, tmp_path, where,
                                                                       needle):
+    """A log that cannot be written; and (issue 9) one in a directory that does not exist,
+    which as root made /nonexistent/: now refused, and no directory is made."""
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    log = blocker / "s.csv" if where == "under_a_file" else tmp_path
+    log = {"under_a_file": blocker / "s.csv", "a_directory": tmp_path,
+           "in_a_missing_directory": tmp_path / "nonexistent" / "x.csv"}[where]
     assert run(["serve", "--duration", "1", "--log", str(log), "--http", "127.0.0.1:0",
                 "--udp", "127.0.0.1:0"]) == 2
     err = one_line_error(capsys)

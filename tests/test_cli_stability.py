@@ -60,7 +60,7 @@ def test_eig_plot_to_an_unwritable_path_is_one_line(tmp_path, capsys):
     assert run(["eig", "--speeds", "0:10:11", "--plot", str(blocker / "eig.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     # refused when the command line is read, before anything is computed
-    assert len(err) == 1 and "inside a directory" in err[0] and str(blocker) in err[0]
+    assert len(err) == 1 and "is not a directory" in err[0] and str(blocker) in err[0]
 
 
 @pytest.mark.parametrize("argv,needle", [
@@ -69,7 +69,7 @@ def test_eig_plot_to_an_unwritable_path_is_one_line(tmp_path, capsys):
     (["critical-speeds", "--bicycle", "/nonexistent/bike.toml"], "no such file"),
     (["eig", "--grade", "95"], "grade"),
     (["eig", "--speeds", "0:10:2000000"], "--speeds"),
-    (["eig", "--speeds", "0:10:100000000000"], "COUNT <= 1,000,000"),  # 745 GiB if allocated
+    (["eig", "--speeds", "0:10:100000000000"], "COUNT from 1 to 1,000,000"),  # 745 GiB
     (["eig", "--speeds", "0:1e200:3"], "speeds"),
     (["critical-speeds", "--max-speed", "nan"], "--max-speed"),
     (["critical-speeds", "--max-speed", "0"], "--max-speed"),

@@ -116,7 +116,8 @@ def test_comfort_ride_errors_are_one_line(capsys, tmp_path, extra):
 
 
 @pytest.mark.parametrize(("plot", "needle"), [("fig.xyz", "ending in"), ("fig", "ending in"),
-                                              ("afile/fig.png", "is a file")])
+                                              ("afile/fig.png", "is not a directory"),
+                                              ("nodir/fig.png", "nodir does not exist")])
 @pytest.mark.parametrize("cmd", [["vibration", "frf", "--speed", "5"],
                                  ["comfort", "ride", "--road", "asphalt", "--speed", "4"]])
 def test_unwritable_plot_is_a_one_line_error_before_any_work(capsys, tmp_path, monkeypatch,
@@ -131,11 +132,19 @@ def test_unwritable_plot_is_a_one_line_error_before_any_work(capsys, tmp_path, m
     assert captured.out == "" and not (tmp_path / "r.sqlite").exists()   # nothing was done
 
 
-def test_plot_into_new_directory_is_written_atomically(capsys, tmp_path):
+def test_plot_into_a_missing_directory_is_refused_and_nothing_is_created(capsys, tmp_path):
     plot = tmp_path / "new" / "dir" / "frf.svg"
+    assert run(["vibration", "frf", "--speed", "5", "--points", "11", "--plot", str(plot)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{tmp_path / 'new' / 'dir'} does not exist" in err[0]
+    assert list(tmp_path.iterdir()) == []   # no directory made for a typo
+
+
+def test_plot_is_written_atomically(capsys, tmp_path):
+    plot = tmp_path / "frf.svg"
     assert run(["vibration", "frf", "--speed", "5", "--points", "11", "--plot", str(plot)]) == 0
     assert plot.read_text().lstrip().startswith("<?xml")
-    assert [p.name for p in plot.parent.iterdir()] == ["frf.svg"]   # no temporary file left
+    assert [p.name for p in tmp_path.iterdir()] == ["frf.svg"]   # no temporary file left
 
 
 def test_compare_checks_every_road_before_riding(capsys, tmp_path, monkeypatch):

@@ -54,9 +54,12 @@ def test_missing_log(tmp_path):
 def test_log_path_is_checked_without_leaving_a_file(tmp_path):
     from velosim.realtime.session_log import check_log_path
 
-    fresh = tmp_path / "new" / "s.csv"
+    fresh = tmp_path / "s.csv"
     assert check_log_path(fresh) == fresh
-    assert fresh.parent.is_dir() and not fresh.exists()  # the check leaves no empty log
+    assert not fresh.exists()  # the check leaves no empty log
+    with pytest.raises(DataFileError, match="new does not exist"):
+        check_log_path(tmp_path / "new" / "s.csv")
+    assert not (tmp_path / "new").exists()  # and makes no directory for a typo
     kept = tmp_path / "old.csv"
     kept.write_text("time\n1\n")
     check_log_path(kept)

@@ -30,6 +30,7 @@ def test_a_fall_is_reported(fallen, tmp_path):
     when = datetime(2026, 1, 2, 3, 4, tzinfo=UTC)
     page = report_html(fallen, summary, surface_comfort(fallen), created=when)
     assert "fell at t =" in page
+    (tmp_path / "r").mkdir()  # (a writer makes no missing directory: velosim.store.atomic)
     path = write_report(tmp_path / "r" / "report.html", fallen, summary, surface_comfort(fallen),
                         created=when)
     assert path.read_text() == page

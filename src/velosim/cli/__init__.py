@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import re
 import sys
 import warnings
 
@@ -56,6 +57,30 @@ class LazyGroup(click.Group):
             return super().get_command(ctx, cmd_name)
         module_name, attr = target.split(":")
         return getattr(importlib.import_module(module_name), attr)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """The commands, each with the first sentence of its help in full (wrapped, where
+        click would cut it at the terminal's width with "...")."""
+        rows = []
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is not None and not cmd.hidden:
+                rows.append((name, cmd.short_help or first_sentence(cmd.help or "")))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
+#: The end of a sentence: a full stop before a capital or a backquote ("et al. 2007" is not).
+_SENTENCE_END = re.compile(r"\.\s+(?=[A-Z`])")
+
+
+def first_sentence(text: str, limit: int = 160) -> str:
+    """The first sentence of a help text's first paragraph, whitespace collapsed."""
+    para = " ".join(text.split("\n\n", 1)[0].split())
+    match = _SENTENCE_END.search(para)
+    sentence = para[:match.start() + 1] if match else para
+    return sentence if len(sentence) <= limit else sentence[:limit - 3].rsplit(" ", 1)[0] + "..."
 
 
 @click.group(cls=LazyGroup, lazy_commands=COMMANDS,
@@ -135,6 +160,10 @@ def _run(argv: list[str] | None) -> int:
     except click.exceptions.Abort:
         click.echo("velosim: aborted", err=True)
         return 130
+    except click.UsageError as exc:  # a command or option that does not exist, a missing one
+        where = f" (see `{exc.ctx.command_path} --help`)" if exc.ctx else ""
+        click.echo(f"velosim: error: {exc.format_message()}{where}", err=True)
+        return 2
     except click.ClickException as exc:
         click.echo(f"velosim: error: {exc.format_message()}", err=True)
         return 2

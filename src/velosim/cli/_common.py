@@ -1,13 +1,23 @@
-"""Helpers shared by the CLI commands: JSON output, parsing of ranges and lists."""
+"""Helpers shared by the CLI commands: JSON output, numbers in documented ranges, speed ranges
+and lists.
+
+The commands read their numeric options with :class:`Number`, :class:`Count`,
+:class:`SpeedRange` or :class:`FloatList`: a plain ASCII decimal, finite, within the range its
+help gives; anything else is one line naming the option, the value and the range (exit 2)
+before the command does anything.
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from typing import Any
 
 import click
 import numpy as np
+
+from velosim.errors import ParameterError
 
 
 def _jsonable(obj: Any) -> Any:
@@ -47,32 +57,130 @@ def echo_json_compact(obj: Any) -> None:
     out.flush()
 
 
+def _option_name(param: Any) -> str:
+    """``--speed`` (the longest flag of an option), ``FILE`` (an argument) or ``value``."""
+    if param is None:
+        return "value"
+    flags = [o for o in getattr(param, "opts", ()) if o.startswith("--")]
+    if isinstance(param, click.Option) and flags:
+        return max(flags, key=len)
+    return param.human_readable_name
+
+
+def _expected(what: str, lo: float | None, hi: float | None, lo_open: bool = False,
+              hi_open: bool = False, unit: str = "") -> str:
+    """``a speed in (0, 40] m/s``, ``an integer >= 1``: what a range accepts, as read."""
+    unit = f" {unit}" if unit else ""
+    if lo is not None and hi is not None:
+        return f"{what} in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}{unit}"
+    if lo is not None:
+        return f"{what} {'>' if lo_open else '>='} {lo:g}{unit}"
+    return f"{what} {'<' if hi_open else '<='} {hi:g}{unit}"
+
+
+def _in_range(x: float, lo: float | None, hi: float | None, lo_open: bool,
+              hi_open: bool) -> bool:
+    if lo is not None and not (x > lo if lo_open else x >= lo):
+        return False
+    return hi is None or (x < hi if hi_open else x <= hi)
+
+
+_INTEGER = re.compile(r"[+-]?[0-9]{1,30}")
+
+
+class Number(click.FloatRange):
+    """A finite number in a documented range, written as a plain ASCII decimal.
+
+    click's ``float`` also reads ``nan``, ``infinity``, ``1_000`` and Arabic-Indic digits, and
+    its ``FloatRange`` lets NaN through. This reads the text with
+    ``velosim.text.numbers.parse_decimal`` (the project's one reader of a number a user wrote)
+    and checks the range when the command line is read, before anything runs; a value outside
+    is a ``ParameterError`` naming the option, the value and what was expected, for example
+    ``--speed = '1e308': expected a speed in (0, 40] m/s``. The range shows in ``--help``.
+    """
+
+    name = "float"
+
+    def __init__(self, min: float | None = None, max: float | None = None, *,
+                 min_open: bool = False, max_open: bool = False, what: str = "a number",
+                 unit: str = ""):
+        super().__init__(min, max, min_open=min_open, max_open=max_open)
+        self.what = what
+        self.unit = unit
+
+    def expected(self) -> str:
+        """``a speed in (0, 40] m/s``."""
+        return _expected(self.what, self.min, self.max, self.min_open, self.max_open, self.unit)
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> float:
+        from velosim.text.numbers import parse_decimal
+
+        try:
+            x = (float(value) if isinstance(value, (int, float)) and not isinstance(value, bool)
+                 else parse_decimal(str(value).strip()))
+        except ValueError:
+            x = math.nan
+        if not (math.isfinite(x) and _in_range(x, self.min, self.max, self.min_open,
+                                               self.max_open)):
+            raise ParameterError(_option_name(param), value, self.expected())
+        return x
+
+
+class Count(click.IntRange):
+    """An integer in a documented range, written in plain ASCII digits (no ``1_000``, no
+    ``1e3``); outside it a ``ParameterError`` naming the option (see :class:`Number`)."""
+
+    name = "integer"
+
+    def __init__(self, min: int | None = None, max: int | None = None, *,
+                 what: str = "an integer"):
+        super().__init__(min, max)
+        self.what = what
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            n = value
+        elif _INTEGER.fullmatch(str(value).strip()):
+            n = int(str(value).strip())
+        else:
+            n = None
+        if n is None or not _in_range(n, self.min, self.max, False, False):
+            raise ParameterError(_option_name(param), value,
+                                 _expected(self.what, self.min, self.max))
+        return n
+
+
 class SpeedRange(click.ParamType):
     """``START:STOP:COUNT`` -> an array of COUNT speeds from START to STOP inclusive (m/s).
 
-    COUNT is limited to ``max_count`` (checked before anything is allocated: a larger count is
-    a typo, not a sweep).
+    START and STOP are plain decimals within ``[-max_speed, max_speed]`` (the model's valid
+    range, ``velosim.model.limits.MAX_SPEED``); COUNT is from 1 to ``max_count`` (checked before
+    anything is allocated: a larger count is a typo, not a sweep).
     """
 
     name = "START:STOP:COUNT"
 
-    def __init__(self, max_count: int = 1_000_000):
+    def __init__(self, max_count: int = 1_000_000, max_speed: float = 40.0):
         self.max_count = int(max_count)
+        self.max_speed = float(max_speed)
 
     def convert(self, value: Any, param: Any, ctx: Any) -> np.ndarray:
         if isinstance(value, np.ndarray):
             return value
-        parts = str(value).split(":")
+        from velosim.text.numbers import parse_decimal
+
+        parts = [p.strip() for p in str(value).split(":")]
+        name, lim = _option_name(param), self.max_speed
+        expected = (f"START:STOP:COUNT, START and STOP speeds in [-{lim:g}, {lim:g}] m/s, "
+                    f"COUNT from 1 to {self.max_count:,} (for example 0:10:101)")
         try:
-            if len(parts) != 3:
+            if len(parts) != 3 or not _INTEGER.fullmatch(parts[2]):
                 raise ValueError
-            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+            start, stop, count = parse_decimal(parts[0]), parse_decimal(parts[1]), int(parts[2])
         except ValueError:
-            self.fail(f"{value!r}: expected START:STOP:COUNT, for example 0:10:101", param, ctx)
-        if not (math.isfinite(start) and math.isfinite(stop)) or count < 1:
-            self.fail(f"{value!r}: expected finite START, STOP and COUNT >= 1", param, ctx)
-        if count > self.max_count:
-            self.fail(f"{value!r}: expected COUNT <= {self.max_count:,}", param, ctx)
+            raise ParameterError(name, value, expected) from None
+        if not (abs(start) <= lim and abs(stop) <= lim and 1 <= count <= self.max_count):
+            raise ParameterError(name, value, expected)
         return decimal_linspace(parts[0], parts[1], count)
 
 
@@ -107,20 +215,81 @@ def decimal_linspace(start: str, stop: str, count: int) -> np.ndarray:
 
 
 class FloatList(click.ParamType):
-    """A comma-separated list of finite floats, for example ``1,2,4``."""
+    """A comma-separated list of plain decimals, for example ``1,2,4``, each in ``[lo, hi]``
+    (``unit``) and at most ``max_count`` of them; otherwise a ``ParameterError`` naming the
+    option, the value and the range."""
 
     name = "F1,F2,..."
+
+    def __init__(self, lo: float, hi: float, unit: str, max_count: int = 100_000):
+        self.lo, self.hi, self.unit, self.max_count = float(lo), float(hi), unit, int(max_count)
 
     def convert(self, value: Any, param: Any, ctx: Any) -> np.ndarray:
         if isinstance(value, np.ndarray):
             return value
+        from velosim.text.numbers import parse_decimal
+
+        expected = (f"1 to {self.max_count:,} comma-separated numbers, each in "
+                    f"[{self.lo:g}, {self.hi:g}] {self.unit} (for example 1,2,4)")
+        parts = [p.strip() for p in str(value).split(",")]
+        if parts and not parts[-1]:
+            parts.pop()  # a trailing comma
         try:
-            out = np.array([float(p) for p in str(value).split(",") if p.strip()], dtype=float)
+            if not 1 <= len(parts) <= self.max_count:
+                raise ValueError
+            out = np.array([parse_decimal(p) for p in parts], dtype=float)
         except ValueError:
-            self.fail(f"{value!r}: expected comma-separated numbers, for example 1,2,4", param, ctx)
-        if out.size == 0 or not np.all(np.isfinite(out)):
-            self.fail(f"{value!r}: expected one or more numbers, all finite", param, ctx)
+            raise ParameterError(_option_name(param), value, expected) from None
+        if not np.all((out >= self.lo) & (out <= self.hi)):
+            raise ParameterError(_option_name(param), value, expected)
         return out
+
+
+def check_output_file(path: str | None, option: str) -> str | None:
+    """``path`` if a file can be written there; else a ``ParameterError`` naming ``option``.
+
+    Called when the command line is read, before anything runs: the file's directory must
+    exist and be writable (velosim creates no missing directories for a file: a typo in a
+    path is an error, not a new tree), and the path must not name a directory.
+    """
+    if path is None:
+        return None
+    import os
+    from pathlib import Path
+
+    target = Path(path)
+    parent = target.parent
+    if target.is_dir():
+        raise ParameterError(option, path, "a file name, not a directory")
+    if not parent.is_dir():
+        what = "is not a directory" if parent.exists() else "does not exist"
+        raise ParameterError(option, path, f"a file in an existing directory ({parent} {what})")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ParameterError(option, path, f"a file in a directory velosim can write ({parent}: "
+                             "permission denied)")
+    return path
+
+
+def output_file(option: str):
+    """A click callback: :func:`check_output_file` on the option's value as it is read."""
+    return lambda ctx, param, value: check_output_file(value, option)
+
+
+def check_database_file(ctx: Any, param: Any, path: str | None) -> str | None:
+    """A click callback for ``--db PATH``: an existing database (read-only is fine), or a new
+    file in an existing directory (created on first use; its directory is not)."""
+    if path is None:
+        return None
+    from pathlib import Path
+
+    target = Path(path)
+    if target.is_dir():
+        raise ParameterError(_option_name(param), path, "a database file, not a directory")
+    if not target.exists() and not target.parent.is_dir():
+        what = "is not a directory" if target.parent.exists() else "does not exist"
+        raise ParameterError(_option_name(param), path, f"an existing database or a new file "
+                             f"in an existing directory ({target.parent} {what})")
+    return path
 
 
 def read_user_text(path: str) -> str:

@@ -6,10 +6,11 @@ import math
 
 import click
 
+from velosim.cli import LazyGroup
 from velosim.cli._common import echo_json
 
 
-@click.group("bicycles")
+@click.group("bicycles", cls=LazyGroup)
 def bicycles() -> None:
     """Bicycle parameter sets (Meijaard 2007 benchmark parameterisation)."""
 

@@ -6,13 +6,12 @@ road) are loaded lazily from ``velosim.cli.comfort_ride``.
 
 from __future__ import annotations
 
-import math
-
 import click
 
 from velosim.cli import LazyGroup
-from velosim.cli._common import FloatList, echo_json
+from velosim.cli._common import FloatList, Number, echo_json
 from velosim.cli._common import read_user_text as _read_text
+from velosim.cli._ranges import MAX_FREQUENCY, MAX_RECORD_TIME, MAX_SAMPLE_RATE, MIN_FREQUENCY
 from velosim.errors import ParameterError
 
 #: the weightings of ISO 2631-1 Annex A (and Wb of BS 6841); same keys as
@@ -34,9 +33,10 @@ def comfort() -> None:
 @comfort.command("weights")
 @click.option("--weighting", "weighting", type=click.Choice(WEIGHTING_NAMES), default="Wk",
               show_default=True, help="Frequency weighting of ISO 2631-1 Annex A.")
-@click.option("--freqs", type=FloatList(), default=None,
-              help="Frequencies in Hz, comma separated [default: nominal one-third-octave "
-                   "mid-band frequencies 0.5-80 Hz, 0.02-4 Hz for Wf].")
+@click.option("--freqs", type=FloatList(MIN_FREQUENCY, MAX_FREQUENCY, "Hz"), default=None,
+              help=f"Frequencies in Hz, comma separated, each in [{MIN_FREQUENCY:g}, "
+                   f"{MAX_FREQUENCY:g}] [default: nominal one-third-octave mid-band "
+                   "frequencies 0.5-80 Hz, 0.02-4 Hz for Wf].")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def weights(weighting: str, freqs, as_json: bool) -> None:
     """Weighting factors |W(f)| of the analytic ISO 2631-1 Annex A definition."""
@@ -65,17 +65,20 @@ METRIC_UNITS = {"a_w": "m/s^2", "vdv": "m/s^1.75", "mtvv": "m/s^2", "crest_facto
                 "weighting_settling_time_s": "s"}
 
 
-@comfort.command("evaluate")
+@comfort.command("evaluate", short_help="Evaluate a measured acceleration record (CSV) after "
+                                      "ISO 2631-1: a_w, VDV, MTVV, crest factor, reaction.")
 @click.argument("file", type=click.Path(exists=True, dir_okay=False))
 @click.option("--column", required=True, help="Header name of the acceleration column (m/s^2).")
-@click.option("--rate", type=float, default=None,
+@click.option("--rate", type=Number(0.0, MAX_SAMPLE_RATE, min_open=True, what="a sample rate",
+                                    unit="Hz"), default=None,
               help="Sample rate in Hz [default: from the time column].")
 @click.option("--time-column", default=None,
               help="Header name of the time column [default: a column named time or t, with "
                    "an optional unit s, ms or us].")
 @click.option("--weighting", "weighting", type=click.Choice(WEIGHTING_NAMES), default="Wk",
               show_default=True, help="Frequency weighting (Wk: vertical, seated).")
-@click.option("--settle", type=float, default=0.0, show_default=True, metavar="SECONDS",
+@click.option("--settle", type=Number(0.0, MAX_RECORD_TIME, what="a settling time", unit="s"),
+              default=0.0, show_default=True, metavar="SECONDS",
               help="Seconds at the start that are weighted but not evaluated (the weighting "
                    "filter rings when a record starts abruptly: a sine switched on at t = 0 "
                    "reads a crest factor of 1.51, not 1.41; 2.6 s settles Wk to 1 %).")
@@ -89,11 +92,6 @@ def evaluate_command(file: str, column: str, rate: float | None, time_column: st
     The file is read as every velosim table is (``,``, ``;`` with decimal commas, tabs or
     spaces; quoted headers such as "time, s"). The rate is --rate, or the time column's.
     """
-    if rate is not None and (not math.isfinite(rate) or rate <= 0.0):
-        raise ParameterError("--rate", rate, "a positive finite sample rate in Hz")
-    if not math.isfinite(settle) or settle < 0.0:
-        raise ParameterError("--settle", settle, "a settling time >= 0 s")
-
     from velosim.comfort.measured import read_acceleration_record
     from velosim.comfort.metrics import evaluate
     from velosim.comfort.weighting import settling_time, weighting_filter
@@ -106,6 +104,11 @@ def evaluate_command(file: str, column: str, rate: float | None, time_column: st
             raise ParameterError("--rate", None, "a sample rate in Hz (the file has no time "
                                  "column; or name one with --time-column)")
         rate, rate_from = record.rate, f"time column {record.time_column!r}"
+        if not rate <= MAX_SAMPLE_RATE:
+            from velosim.errors import DataFileError
+
+            raise DataFileError(file, f"time column {record.time_column!r} gives {rate:g} Hz: "
+                                f"expected a sample rate of at most {MAX_SAMPLE_RATE:g} Hz")
     else:
         if record.rate is not None and abs(record.rate - rate) > 1e-3 * rate:
             raise ParameterError("--rate", rate, f"the rate of the time column "

@@ -8,23 +8,22 @@ with the built-in roads on first use).
 
 from __future__ import annotations
 
-import math
-
 import click
 
-from velosim.cli._common import echo_json, warn
-from velosim.cli.vibration import params_options, plot_option, resolve_params
+from velosim.cli._common import Number, check_database_file, echo_json, warn
+from velosim.cli._ranges import MAX_COMFORT_DURATION, MAX_ROAD_LENGTH
+from velosim.cli.vibration import SPEED, params_options, plot_option, resolve_params
 
 #: output names evaluated (velosim.vibration.ride.COMFORT_POINTS)
 POINTS = ("seat_z", "frame_z", "handlebar_z")
 _LABELS = {"seat_z": "saddle", "frame_z": "frame centre", "handlebar_z": "handlebar"}
 
 
-def _check(name: str, value: float, what: str) -> None:
-    from velosim.errors import ParameterError
+#: ``--duration``: at least the MTVV window, at most 10^6 samples at 1 kHz.
+DURATION = Number(1.0, MAX_COMFORT_DURATION, what="an evaluated duration", unit="s")
 
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(name, value, what)
+#: ``--base``: the base length of eq 30, at most the longest road.
+BASE = Number(0.0, MAX_ROAD_LENGTH, min_open=True, what="a base length", unit="m")
 
 
 def _load_road(db_path: str | None, name: str, base: float | None):
@@ -36,7 +35,6 @@ def _load_road(db_path: str | None, name: str, base: float | None):
         from velosim.road.filters import high_pass
         from velosim.road.profile import RoadProfile
 
-        _check("--base", base, "a positive base length in m")
         profile = RoadProfile(profile.name, profile.surface, profile.spacing,
                               high_pass(profile.elevation, profile.spacing, base),
                               f"{profile.source}; high-pass, base {base:g} m (eq 30)")
@@ -71,20 +69,21 @@ def _weightings_note(rc) -> str:
 
 
 def _road_options(func):
-    func = click.option("--base", type=float, default=None,
+    func = click.option("--base", type=BASE, default=None,
                         help="High-pass the profile with the moving average of eq 30 of this "
                              "base length in m [default: the profile as stored].")(func)
     func = click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None,
+                        callback=check_database_file,
                         help="Road database [default: $VELOSIM_DB or the per-user one].")(func)
     return func
 
 
 @click.command("ride")
 @click.option("--road", "road_name", required=True, help="Road name in the database.")
-@click.option("--speed", type=float, required=True, help="Constant speed in m/s.")
-@click.option("--duration", type=float, default=60.0, show_default=True,
-              help="Evaluated duration in s (>= 1), after a lead-in of about 2.6 s that "
-                   "lets the start-up transients decay.")
+@click.option("--speed", type=SPEED, required=True, help="Constant speed in m/s.")
+@click.option("--duration", type=DURATION, default=60.0, show_default=True,
+              help="Evaluated duration in s, after a lead-in of about 2.6 s that lets the "
+                   "start-up transients decay (and within the road's length).")
 @_road_options
 @params_options
 @plot_option("Write the frame-centre acceleration spectrum 0-50 Hz (Fig. 11).")
@@ -94,8 +93,6 @@ def ride(road_name: str, speed: float, duration: float, db_path: str | None,
          plot_path: str | None, as_json: bool) -> None:
     """Ride a road at a speed and evaluate comfort at saddle and frame centre (ISO 2631-1, Wk)
     and handlebar (ISO 5349-1, Wh: hand-transmitted vibration)."""
-    _check("--speed", speed, "a positive speed in m/s")
-    _check("--duration", duration, "a positive duration in s")
     params = resolve_params(params_name, bicycle, wheelbase)
     profile = _load_road(db_path, road_name, base)
     rc = _ride(params, profile, speed, duration)
@@ -118,9 +115,9 @@ def ride(road_name: str, speed: float, duration: float, db_path: str | None,
 @click.command("compare")
 @click.option("--roads", default="asphalt,concrete,saw-tooth,cobblestone", show_default=True,
               help="Comma-separated road names in the database.")
-@click.option("--speed", type=float, required=True, help="Constant speed in m/s.")
-@click.option("--duration", type=float, default=60.0, show_default=True,
-              help="Evaluated duration on each road in s (>= 1), after the lead-in.")
+@click.option("--speed", type=SPEED, required=True, help="Constant speed in m/s.")
+@click.option("--duration", type=DURATION, default=60.0, show_default=True,
+              help="Evaluated duration on each road in s, after the lead-in.")
 @_road_options
 @params_options
 @plot_option("Write the comparison bar chart (Fig. 12).")
@@ -131,8 +128,6 @@ def compare(roads: str, speed: float, duration: float, db_path: str | None, base
     """Compare ride comfort on several roads (the paper's Fig. 12)."""
     from velosim.errors import ParameterError
 
-    _check("--speed", speed, "a positive speed in m/s")
-    _check("--duration", duration, "a positive duration in s")
     names = [r.strip() for r in roads.split(",") if r.strip()]
     if not names:
         raise ParameterError("--roads", roads, "comma-separated road names")

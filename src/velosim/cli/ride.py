@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from velosim.cli._common import echo_json
+from velosim.cli._common import check_database_file, echo_json, output_file
 from velosim.errors import DataFileError, ParameterError
 from velosim.nonlinear import STABILITY_MODELS
 
@@ -17,15 +17,18 @@ from velosim.nonlinear import STABILITY_MODELS
 @click.command("ride")
 @click.argument("scenario", required=False, metavar="[SCENARIO]")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Directory to write ride.csv (time series) and report.html into.")
+              help="Directory to write ride.csv (time series) and report.html into (created "
+                   "if need be, in a directory that exists).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the summary as JSON (status, time_s, distance_m, mean_speed_m_s, "
                    "max_abs_roll_deg, surfaces: {a_w_seat_z, reaction, a_w_handlebar_z, "
                    "front_lift_off, rear_lift_off, mean_speed_m_s}, wall_time_s).")
 @click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None,
+              callback=check_database_file,
               help="Road database for the route's roads (default: the built-in surfaces, "
                    "else $VELOSIM_DB or the per-user database).")
 @click.option("--fit", "fit_path", type=click.Path(dir_okay=False), default=None,
+              callback=output_file("--fit"),
               help="Also write the ride as a FIT activity (Garmin Connect, Strava).")
 @click.option("--stability", type=click.Choice(STABILITY_MODELS), default=None,
               help="Stability submodel: the linearised Whipple model or the nonlinear one "
@@ -102,12 +105,17 @@ def ride(scenario: str | None, out_dir: str | None, as_json: bool, db_path: str 
 
 
 def _prepare_out_dir(out_dir: str) -> Path:
-    """``--out`` as a directory that exists and can be written (created if need be)."""
+    """``--out`` as a directory that exists and can be written (created if need be: DIR
+    itself, not missing parents, so that a typo does not become a directory tree)."""
     import os
 
     out = Path(out_dir)
+    if not out.parent.is_dir():
+        what = "is not a directory" if out.parent.exists() else "does not exist"
+        raise ParameterError("--out", out_dir, f"a directory in an existing directory "
+                             f"({out.parent} {what})")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        out.mkdir(exist_ok=True)
     except OSError as exc:
         raise ParameterError("--out", out_dir, f"a directory velosim can create or write "
                              f"({exc.strerror})") from None

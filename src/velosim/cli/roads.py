@@ -7,11 +7,12 @@ first use with the built-in surfaces).
 from __future__ import annotations
 
 import functools
-import math
 
 import click
 
-from velosim.cli._common import echo_json
+from velosim.cli import LazyGroup
+from velosim.cli._common import Count, Number, check_database_file, echo_json, output_file
+from velosim.cli._ranges import MAX_ROAD_LENGTH, MAX_SPACING, MIN_SPACING
 from velosim.cli.roads_routes import ROUTE_FORMATS, import_route, list_routes, show_route
 
 _DB_HELP = "Road database file (default $VELOSIM_DB or ~/.local/share/velosim/roads.sqlite)."
@@ -19,7 +20,7 @@ _DB_HELP = "Road database file (default $VELOSIM_DB or ~/.local/share/velosim/ro
 
 def _db_option(func):
     @click.option("--db", "db_path", type=click.Path(dir_okay=False), default=None,
-                  metavar="PATH", help=_DB_HELP)
+                  metavar="PATH", help=_DB_HELP, callback=check_database_file)
     @functools.wraps(func)
     def wrapper(*args, db_path=None, **kwargs):
         from velosim.store.roaddb import RoadDatabase
@@ -30,15 +31,25 @@ def _db_option(func):
     return wrapper
 
 
-def _positive(name: str, value: float) -> float:
-    from velosim.errors import ParameterError
+#: A length along a road (a base length B of eq 30, a section, a synthesised road), m.
+LENGTH = Number(0.0, MAX_ROAD_LENGTH, min_open=True, what="a length", unit="m")
 
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(name, value, "a positive finite number of metres")
-    return value
+#: The sample spacing of a synthesised road, m (as every stored profile's).
+SPACING = Number(MIN_SPACING, MAX_SPACING, what="a sample spacing", unit="m")
+
+#: Largest ERD channel number (``velosim.store.formats._ERD_MAX_CHANNELS``) and route
+#: smoothing window, m (``velosim.store.route_geometry``).
+MAX_ERD_CHANNEL = 10_000
+MAX_SMOOTHING = 10_000.0
 
 
-@click.group("roads")
+def _check_plot(path: str | None) -> str | None:
+    from velosim.cli.vibration import check_plot_path
+
+    return check_plot_path(path)
+
+
+@click.group("roads", cls=LazyGroup)
 def roads() -> None:
     """The road-profile database: built-in surfaces, ISO 8608 roads, imported profiles."""
 
@@ -66,8 +77,10 @@ def list_roads(db, as_json: bool) -> None:
 @roads.command("show")
 @click.argument("name")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
-              metavar="FILE.png", help="Write a plot of the profile and its eq 30 high-pass.")
-@click.option("--base", type=float, default=1.0, show_default=True,
+              metavar="FILE.png", callback=lambda ctx, param, value: _check_plot(value),
+              help="Write a plot of the profile and its eq 30 high-pass (format from the "
+                   "extension).")
+@click.option("--base", type=LENGTH, default=1.0, show_default=True,
               help="Base length B (m) of the high-pass shown in the plot.")
 @click.option("--json", "as_json", is_flag=True, help="Print the road's attributes as JSON.")
 @_db_option
@@ -88,7 +101,7 @@ def show(db, name: str, plot_path: str | None, base: float, as_json: bool) -> No
         from velosim.store.formats import reporting_write_errors
 
         with reporting_write_errors(plot_path):
-            plot_profile(profile, plot_path, _positive("--base", base))
+            plot_profile(profile, plot_path, base)
     if as_json:
         echo_json(info)
         return
@@ -105,8 +118,8 @@ def show(db, name: str, plot_path: str | None, base: float, as_json: bool) -> No
                                                    *ROUTE_FORMATS]),
               required=True, help="File format: a profile (csv, erd, inclinometer) or a route "
                                   "(gpx, fit, tcx).")
-@click.option("--channel", type=int, default=1, show_default=True,
-              help="ERD channel to import (1-based).")
+@click.option("--channel", type=Count(1, MAX_ERD_CHANNEL, what="a channel number"),
+              default=1, show_default=True, help="ERD channel to import (1-based).")
 @click.option("--units", default=None, help="Elevation units of a CSV (m, mm, cm, in, ft...); "
                                             "default the header's, else m.")
 @click.option("--distance-units", default=None, help="Distance units (default header's, else m).")
@@ -115,7 +128,8 @@ def show(db, name: str, plot_path: str | None, base: float, as_json: bool) -> No
 @click.option("--surface", default=None,
               help="Surface kind of a profile (default measured); the road a route is ridden "
                    "on (default asphalt).")
-@click.option("--smoothing", type=float, default=None,
+@click.option("--smoothing", type=Number(0.0, MAX_SMOOTHING, what="a smoothing window",
+                                         unit="m"), default=None,
               help="Route: moving-average window against GPS elevation noise, m (default 100).")
 @click.option("--drop-repeated", is_flag=True,
               help="Route: drop points that repeat the previous position.")
@@ -205,7 +219,7 @@ def check(db, as_json: bool) -> None:
 
 @roads.command("export")
 @click.argument("name")
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=click.Path(dir_okay=False), callback=output_file("FILE"))
 @click.option("--format", "fmt", type=click.Choice(["csv", "erd"]), required=True,
               help="File format.")
 @_db_option
@@ -232,11 +246,12 @@ def delete(db, name: str) -> None:
 @roads.command("synth")
 @click.option("--iso-class", required=True, type=click.Choice(list("ABCDEFGH"),
                                                                case_sensitive=False),
-              help="ISO 8608 class.")
-@click.option("--length", type=float, required=True, help="Length (m).")
-@click.option("--spacing", type=float, default=0.01, show_default=True, help="Spacing (m).")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Random-phase seed (>= 0).")
+              metavar="A-H", help="ISO 8608 class, A (smoothest) to H (roughest).")
+@click.option("--length", type=LENGTH, required=True, help="Length (m).")
+@click.option("--spacing", type=SPACING, default=0.01, show_default=True,
+              help="Spacing (m; at most 5e7 samples in all).")
+@click.option("--seed", type=Count(0, what="a seed"), default=0, show_default=True,
+              help="Random-phase seed (an integer >= 0).")
 @click.option("--name", default=None, help="Road name (default iso8608-<class>-seed<seed>).")
 @_db_option
 def synth(db, iso_class: str, length: float, spacing: float, seed: int,
@@ -245,8 +260,6 @@ def synth(db, iso_class: str, length: float, spacing: float, seed: int,
     from velosim.errors import ParameterError
     from velosim.road.iso8608 import synthesize
 
-    _positive("--length", length)
-    _positive("--spacing", spacing)
     if length / spacing > 5e7:
         raise ParameterError("--length", length, f"at most 5e7 samples at {spacing:g} m")
     profile = synthesize(iso_class.upper(), length, spacing, seed, name)
@@ -259,8 +272,8 @@ def synth(db, iso_class: str, length: float, spacing: float, seed: int,
 
 @roads.command("iri")
 @click.argument("name")
-@click.option("--section", type=float, default=100.0, show_default=True,
-              help="Section length (m).")
+@click.option("--section", type=LENGTH, default=100.0, show_default=True,
+              help="Section length (m; at least the road's sample spacing).")
 @click.option("--json", "as_json", is_flag=True,
               help='Print {"iri_m_per_km": x, "sections": [[start_m, end_m, iri], ...]}.')
 @_db_option
@@ -269,7 +282,7 @@ def iri_cmd(db, name: str, section: float, as_json: bool) -> None:
     from velosim.road.iri import iri, iri_sections
 
     profile = db.get(name)
-    sections = iri_sections(profile, _positive("--section", section))
+    sections = iri_sections(profile, section)
     total = iri(profile)
     if as_json:
         echo_json({"iri_m_per_km": total, "sections": [list(s) for s in sections]})
@@ -282,9 +295,10 @@ def iri_cmd(db, name: str, section: float, as_json: bool) -> None:
 
 @roads.command("hf")
 @click.argument("name")
-@click.option("--base", type=float, required=True, help="Base length B (m) of eq 30.")
+@click.option("--base", type=LENGTH, required=True, help="Base length B (m) of eq 30.")
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), required=True,
-              metavar="FILE.csv", help="Output CSV: distance, elevation, high-frequency part.")
+              metavar="FILE.csv", callback=output_file("--out"),
+              help="Output CSV: distance, elevation, high-frequency part.")
 @_db_option
 def hf(db, name: str, base: float, out_path: str) -> None:
     """Write the high-frequency profile of paper eq 30 (moving-average high-pass)."""
@@ -293,7 +307,7 @@ def hf(db, name: str, base: float, out_path: str) -> None:
     from velosim.store.formats import reporting_write_errors
 
     profile = db.get(name)
-    h = high_pass(profile.elevation, profile.spacing, _positive("--base", base))
+    h = high_pass(profile.elevation, profile.spacing, base)
     rows = "\n".join(f"{s!r},{z!r},{v!r}" for s, z, v in zip(
         profile.distance.tolist(), profile.elevation.tolist(), h.tolist(), strict=True))
     with reporting_write_errors(out_path):

@@ -7,7 +7,8 @@ import math
 import click
 import numpy as np
 
-from velosim.cli._common import SpeedRange, echo_json
+from velosim.cli._common import Number, SpeedRange, check_output_file, echo_json
+from velosim.cli._ranges import MAX_GRADE_DEG, MAX_SPEED
 from velosim.errors import ParameterError
 
 _BICYCLE_HELP = "Built-in bicycle name (see `velosim bicycles list`) or a bicycle file " \
@@ -18,18 +19,20 @@ _BICYCLE_HELP = "Built-in bicycle name (see `velosim bicycles list`) or a bicycl
 MAX_SPEEDS = 1_000_000
 
 
-def _grade_rad(grade_deg: float) -> float:
-    if not math.isfinite(grade_deg) or abs(grade_deg) >= 90.0:
-        raise ParameterError("grade", grade_deg, "a finite road gradient in (-90, 90) degrees")
-    return math.radians(grade_deg)
+#: ``--grade``: a road gradient in (-90, 90) degrees.
+GRADE = Number(-MAX_GRADE_DEG, MAX_GRADE_DEG, min_open=True, max_open=True,
+               what="a road gradient", unit="degrees")
 
 
 @click.command("eig")
 @click.option("--bicycle", "bicycle_name", default="benchmark", show_default=True,
               metavar="NAME|FILE", help=_BICYCLE_HELP)
-@click.option("--speeds", type=SpeedRange(MAX_SPEEDS), default="0:10:101", show_default=True,
-              help="Speeds in m/s, START:STOP:COUNT inclusive.")
-@click.option("--grade", "grade_deg", type=float, default=0.0, show_default=True,
+@click.option("--speeds", type=SpeedRange(MAX_SPEEDS, MAX_SPEED), default="0:10:101",
+              show_default=True,
+              help=f"Speeds in m/s, START:STOP:COUNT inclusive (START and STOP in "
+                   f"[-{MAX_SPEED:g}, {MAX_SPEED:g}], the model's valid range; COUNT from 1 to "
+                   f"{MAX_SPEEDS:,}).")
+@click.option("--grade", "grade_deg", type=GRADE, default=0.0, show_default=True,
               help="Road gradient in degrees (gravity g cos(grade) normal to the road).")
 @click.option("--json", "as_json", is_flag=True,
               help='Print compact JSON: {"bicycle", "grade_deg", "modes": [caster, capsize, '
@@ -53,9 +56,10 @@ def eig(bicycle_name: str, speeds, grade_deg: float, as_json: bool, out_path: st
     from velosim.stability.eigen_result import eigen_sweep
 
     bike = load_bicycle(bicycle_name)
-    grade = _grade_rad(grade_deg)
+    grade = math.radians(grade_deg)
     if out_path is not None:
         _check_table_suffix(out_path)
+        check_output_file(out_path, "--out")
     if plot_path is not None:
         from velosim.cli.vibration import check_plot_path
 
@@ -113,10 +117,11 @@ def _check_table_suffix(path: str) -> None:
 @click.command("critical-speeds")
 @click.option("--bicycle", "bicycle_name", default="benchmark", show_default=True,
               metavar="NAME|FILE", help=_BICYCLE_HELP)
-@click.option("--grade", "grade_deg", type=float, default=0.0, show_default=True,
+@click.option("--grade", "grade_deg", type=GRADE, default=0.0, show_default=True,
               help="Road gradient in degrees.")
-@click.option("--max-speed", type=click.FloatRange(min=0.1, max=200.0), default=20.0,
-              show_default=True, help="Upper end of the search (m/s).")
+@click.option("--max-speed", type=Number(0.1, MAX_SPEED, what="a speed", unit="m/s"),
+              default=20.0, show_default=True,
+              help="Upper end of the search (m/s; at most the model's valid range).")
 @click.option("--json", "as_json", is_flag=True,
               help='Print {"weave": v_w, "capsize": v_c, "stable": [low, high] or null} (m/s; '
                    'null for a speed that does not occur, high null if still stable at '
@@ -126,10 +131,8 @@ def critical_speeds(bicycle_name: str, grade_deg: float, max_speed: float, as_js
     from velosim.params import load_bicycle
     from velosim.stability.eigen import critical_speeds as find
 
-    if not math.isfinite(max_speed):  # click's FloatRange lets NaN through
-        raise ParameterError("--max-speed", max_speed, "a finite speed in [0.1, 200] m/s")
     bike = load_bicycle(bicycle_name)
-    crit = find(bike, grade=_grade_rad(grade_deg), v_max=max_speed)
+    crit = find(bike, grade=math.radians(grade_deg), v_max=max_speed)
     stable = list(crit.stable) if crit.stable is not None else None
     if as_json:
         echo_json({"weave": crit.weave, "capsize": crit.capsize, "stable": stable})

@@ -2,24 +2,32 @@
 
 from __future__ import annotations
 
-import math
-
 import click
 
-from velosim.cli._common import echo_json
+from velosim.cli import LazyGroup
+from velosim.cli._common import Count, Number, check_output_file, echo_json
+from velosim.cli._ranges import MAX_FRF_FREQUENCY, MAX_SPEED, MAX_WHEELBASE, MIN_FREQUENCY
 
 #: output names of velosim.vibration.model.OUTPUT_NAMES, listed here so that --help stays light
 OUTPUTS = ("frame_z", "seat_z", "handlebar_z", "trunk_z", "trunk_pitch_acc", "frame_pitch",
            "front_force", "rear_force", "frame_heave", "trunk_heave", "seat_force", "arm_force")
 
 
+#: ``--speed`` of the vibration submodel's commands: riding forwards, within the valid range.
+SPEED = Number(0.0, MAX_SPEED, min_open=True, what="a speed", unit="m/s")
+
+
 def params_options(func):
     """``--params NAME|FILE``, ``--bicycle NAME|FILE`` and ``--wheelbase M`` options."""
-    func = click.option("--wheelbase", type=float, default=None,
-                        help="Wheelbase in m (moves the front contact; overrides --bicycle).")(func)
-    func = click.option("--bicycle", default=None,
+    func = click.option("--wheelbase", type=Number(0.0, MAX_WHEELBASE, min_open=True,
+                                                   what="a wheelbase", unit="m"),
+                        default=None,
+                        help="Wheelbase in m (moves the front contact; overrides --bicycle; "
+                             "longer than the parameter set's frame centre xc).")(func)
+    func = click.option("--bicycle", default=None, metavar="NAME|FILE",
                         help="Take the wheelbase from this bicycle (built-in name or file).")(func)
     func = click.option("--params", "params_name", default="he2005", show_default=True,
+                        metavar="NAME|FILE",
                         help="Vibration parameter set: built-in name or TOML file.")(func)
     return func
 
@@ -42,8 +50,8 @@ def check_plot_path(path: str | None) -> str | None:
     """Reject, before any computation, a plot path that cannot be written.
 
     The format comes from the extension (Matplotlib's Agg formats: png, pdf, svg, ...); the
-    nearest existing ancestor of the file must be a directory (``atomic_path`` creates the
-    missing ones). Raises ParameterError (one line, exit code 2) otherwise.
+    file's directory must exist and be writable (``check_output_file``). Raises
+    ParameterError (one line, exit code 2) otherwise.
     """
     if path is None:
         return None
@@ -54,15 +62,9 @@ def check_plot_path(path: str | None) -> str | None:
     from velosim.errors import ParameterError
 
     formats = sorted(FigureCanvasAgg.get_supported_filetypes())
-    target = Path(path)
-    if target.suffix.lower().lstrip(".") not in formats:
+    if Path(path).suffix.lower().lstrip(".") not in formats:
         raise ParameterError("--plot", path, "a file name ending in ." + ", .".join(formats))
-    parent = target.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ParameterError("--plot", path, f"a path inside a directory ({parent} is a file)")
-    return path
+    return check_output_file(path, "--plot")
 
 
 def plot_option(help_text: str):
@@ -85,7 +87,7 @@ def _save_figure(fig, path: str) -> None:
         raise DataFileError(path, f"cannot write the plot ({exc.strerror or exc})") from None
 
 
-@click.group()
+@click.group(cls=LazyGroup)
 def vibration() -> None:
     """The 4-DOF vibration submodel: natural modes and frequency response."""
 
@@ -119,14 +121,20 @@ def modes_cmd(params_name: str, bicycle: str | None, wheelbase: float | None,
 
 
 @vibration.command("frf")
-@click.option("--speed", type=float, required=True, help="Riding speed in m/s (> 0).")
+@click.option("--speed", type=SPEED, required=True, help="Riding speed in m/s.")
 @click.option("--output", "output", type=click.Choice(OUTPUTS), default="seat_z",
-              show_default=True, help="Output whose response to road elevation is shown.")
-@click.option("--fmin", type=float, default=0.5, show_default=True,
+              show_default=True, metavar="NAME",
+              help="Output whose response to road elevation is shown: "
+                   + ", ".join(OUTPUTS) + ".")
+@click.option("--fmin", type=Number(MIN_FREQUENCY, MAX_FRF_FREQUENCY, max_open=True,
+                                    what="a frequency", unit="Hz"),
+              default=0.5, show_default=True,
               help="Lowest frequency, Hz (> 0: the frequencies are log-spaced).")
-@click.option("--fmax", type=float, default=50.0, show_default=True, help="Top frequency, Hz.")
-@click.option("--points", type=click.IntRange(2, 100000), default=400, show_default=True,
-              help="Number of log-spaced frequencies from --fmin to --fmax.")
+@click.option("--fmax", type=Number(MIN_FREQUENCY, MAX_FRF_FREQUENCY, min_open=True,
+                                    what="a frequency", unit="Hz"),
+              default=50.0, show_default=True, help="Top frequency, Hz (above --fmin).")
+@click.option("--points", type=Count(2, 100_000, what="a number of frequencies"), default=400,
+              show_default=True, help="Number of log-spaced frequencies from --fmin to --fmax.")
 @params_options
 @plot_option("Write a magnitude/phase plot, log-log (format from the extension: .png, .svg, "
              ".pdf).")
@@ -146,12 +154,7 @@ def frf_cmd(speed: float, output: str, fmin: float, fmax: float, points: int,
     from velosim.errors import ParameterError
     from velosim.vibration import frequency_response, modes
 
-    if not (math.isfinite(speed) and speed > 0):
-        raise ParameterError("--speed", speed, "a positive speed in m/s")
-    if not (math.isfinite(fmin) and fmin > 0):
-        raise ParameterError("--fmin", fmin, "a positive frequency in Hz (the axis is "
-                                             "logarithmic)")
-    if not (math.isfinite(fmax) and fmax > fmin):
+    if not fmax > fmin:
         raise ParameterError("--fmax", fmax, f"a frequency above --fmin {fmin:g} Hz")
     params = resolve_params(params_name, bicycle, wheelbase)
     freqs = np.geomspace(fmin, fmax, points)

@@ -52,23 +52,23 @@ def meta_path(log_path: str | os.PathLike[str]) -> Path:
 
 
 def check_log_path(path: str | os.PathLike[str]) -> Path:
-    """``path`` if a session log can be written there (its directory is created if need be).
+    """``path`` if a session log can be written there (in a directory that exists).
 
     Called before the engine starts, so that a log that cannot be written is a one-line error
-    at once; nothing is left behind by the check.
+    at once; nothing is left behind by the check (no directory is created: a typo in a path
+    is an error, not a new directory tree).
 
     Raises
     ------
     DataFileError
-        If the directory cannot be created or the file cannot be opened for writing.
+        If the directory does not exist or the file cannot be opened for writing.
     """
     p = Path(path)
     existed = p.exists()
-    try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DataFileError(str(p), f"cannot create the session log's directory {p.parent} "
-                            f"({exc.strerror})") from None
+    if not p.parent.is_dir():
+        what = "is not a directory" if p.parent.exists() else "does not exist"
+        raise DataFileError(str(p), f"cannot write: the session log's directory {p.parent} "
+                            f"{what}")
     try:
         with open(p, "a", encoding="utf-8"):
             pass
