@@ -152,3 +152,37 @@ def test_eig_out_with_another_extension_is_refused_before_computing(tmp_path, ca
     err = capsys.readouterr().err
     assert "--out" in err and ".csv, .npz, .parquet" in err
     assert not list(tmp_path.iterdir())
+
+
+def test_eig_json_is_the_compiled_kernels_output(capsys):
+    """The eigenvalues of ``velosim eig`` (NumPy, no Numba) are those the compiled quartic
+    kernels gave before (issue 10 §4): here bit for bit, the target's 1e-12 with room."""
+    from velosim.params import load_bicycle
+    from velosim.stability import benchmark_matrices
+    from velosim.stability.eigen import speed_polynomial
+    from velosim.stability.quartic import speed_quartic_roots
+
+    for bicycle, spec, grade in (("benchmark", "0:10:50000", 0.0), ("he2005", "-3:7:2001", 4.0)):
+        assert run(["eig", "--bicycle", bicycle, "--speeds", spec, "--grade", str(grade),
+                    "--json"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        bike = load_bicycle(bicycle)
+        compiled = speed_quartic_roots(
+            speed_polynomial(benchmark_matrices(bike), bike.g, np.radians(grade)),
+            np.array(doc["speeds"]))
+        pairs = np.array(doc["eigenvalues"])
+        np.testing.assert_array_equal(pairs[..., 0], compiled.real)
+        np.testing.assert_array_equal(pairs[..., 1], compiled.imag)
+
+
+def test_eig_starts_without_numba_or_scipy():
+    """`velosim eig` spent about a second importing Numba and SciPy and loading the kernel
+    cache, for work of some 20 ms: it imports neither now."""
+    code = ("import sys; from velosim.cli import run; "
+            "code = run(['eig', '--speeds', '0:10:1001', '--json']); "
+            "print(sorted(m for m in ('numba', 'scipy', 'matplotlib') if m in sys.modules), "
+            "code, file=sys.stderr)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert proc.stderr.strip() == "[] 0"
+    assert len(json.loads(proc.stdout)["speeds"]) == 1001

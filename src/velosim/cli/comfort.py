@@ -114,11 +114,12 @@ def evaluate_command(file: str, column: str, rate: float | None, time_column: st
             raise ParameterError("--rate", rate, f"the rate of the time column "
                                  f"{record.time_column!r}, {record.rate:g} Hz (or no --rate)")
         rate_from = "--rate"
-    weighting_filter(weighting, rate)   # a rate the weighting cannot have fails before a warning
+    # a rate the weighting cannot have, or a record too short, fails before any warning
+    weighting_filter(weighting, rate)
+    result = evaluate(acc, rate, weighting, settle=settle)
     if rate < _ACCURATE_RATE_HZ:
         click.echo(f"velosim: warning: rate {rate:g} Hz < {_ACCURATE_RATE_HZ:g} Hz: the digital "
                    "weighting is not guaranteed within 1 % up to 80 Hz", err=True)
-    result = evaluate(acc, rate, weighting, settle=settle)
     settling = settling_time(weighting, rate)
     if as_json:
         echo_json({"a_w": result.a_w, "vdv": result.vdv, "mtvv": result.mtvv,
