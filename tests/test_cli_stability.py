@@ -60,7 +60,7 @@ def test_eig_plot_to_an_unwritable_path_is_one_line(tmp_path, capsys):
     assert run(["eig", "--speeds", "0:10:11", "--plot", str(blocker / "eig.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     # refused when the command line is read, before anything is computed
-    assert len(err) == 1 and "inside a directory" in err[0] and str(blocker) in err[0]
+    assert len(err) == 1 and "is not a directory" in err[0] and str(blocker) in err[0]
 
 
 @pytest.mark.parametrize("argv,needle", [
@@ -69,7 +69,7 @@ def test_eig_plot_to_an_unwritable_path_is_one_line(tmp_path, capsys):
     (["critical-speeds", "--bicycle", "/nonexistent/bike.toml"], "no such file"),
     (["eig", "--grade", "95"], "grade"),
     (["eig", "--speeds", "0:10:2000000"], "--speeds"),
-    (["eig", "--speeds", "0:10:100000000000"], "COUNT <= 1,000,000"),  # 745 GiB if allocated
+    (["eig", "--speeds", "0:10:100000000000"], "COUNT from 1 to 1,000,000"),  # 745 GiB
     (["eig", "--speeds", "0:1e200:3"], "speeds"),
     (["critical-speeds", "--max-speed", "nan"], "--max-speed"),
     (["critical-speeds", "--max-speed", "0"], "--max-speed"),
@@ -152,3 +152,37 @@ def test_eig_out_with_another_extension_is_refused_before_computing(tmp_path, ca
     err = capsys.readouterr().err
     assert "--out" in err and ".csv, .npz, .parquet" in err
     assert not list(tmp_path.iterdir())
+
+
+def test_eig_json_is_the_compiled_kernels_output(capsys):
+    """The eigenvalues of ``velosim eig`` (NumPy, no Numba) are those the compiled quartic
+    kernels gave before (issue 10 §4): here bit for bit, the target's 1e-12 with room."""
+    from velosim.params import load_bicycle
+    from velosim.stability import benchmark_matrices
+    from velosim.stability.eigen import speed_polynomial
+    from velosim.stability.quartic import speed_quartic_roots
+
+    for bicycle, spec, grade in (("benchmark", "0:10:50000", 0.0), ("he2005", "-3:7:2001", 4.0)):
+        assert run(["eig", "--bicycle", bicycle, "--speeds", spec, "--grade", str(grade),
+                    "--json"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        bike = load_bicycle(bicycle)
+        compiled = speed_quartic_roots(
+            speed_polynomial(benchmark_matrices(bike), bike.g, np.radians(grade)),
+            np.array(doc["speeds"]))
+        pairs = np.array(doc["eigenvalues"])
+        np.testing.assert_array_equal(pairs[..., 0], compiled.real)
+        np.testing.assert_array_equal(pairs[..., 1], compiled.imag)
+
+
+def test_eig_starts_without_numba_or_scipy():
+    """`velosim eig` spent about a second importing Numba and SciPy and loading the kernel
+    cache, for work of some 20 ms: it imports neither now."""
+    code = ("import sys; from velosim.cli import run; "
+            "code = run(['eig', '--speeds', '0:10:1001', '--json']); "
+            "print(sorted(m for m in ('numba', 'scipy', 'matplotlib') if m in sys.modules), "
+            "code, file=sys.stderr)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert proc.stderr.strip() == "[] 0"
+    assert len(json.loads(proc.stdout)["speeds"]) == 1001
