@@ -48,7 +48,7 @@ def test_show_names_the_steepest_descent_of_a_route_that_goes_down(tmp_path, cap
 @pytest.mark.parametrize("argv, expected", [
     (["--name", "asphalt"], "a name not used by a road"),
     (["--surface", "gravel-nowhere"], "--surface"),
-    (["--smoothing", "-5"], "smoothing = -5.0"),
+    (["--smoothing", "-5"], "--smoothing = '-5'"),
 ])
 def test_route_import_errors_are_one_line(tmp_path, capsys, argv, expected):
     db = str(tmp_path / "roads.sqlite")
