@@ -248,7 +248,10 @@ def test_a_served_session_with_resets_is_one_activity_in_episodes(tmp_path, monk
     assert len(laps) == 3 and sessions[0]["num_laps"] == 3
     for lap, n in zip(laps, (1, 2, 3), strict=True):
         t0 = col["session_time"][ep == n][0]
-        assert -1.0 <= (lap["start_time"] - start).total_seconds() - t0 <= 2.0, n
+        # a lap starts at its episode's first record: the episode's first row at least a
+        # second after the record before (< 1 s late), in FIT's whole seconds (< 1 s), from a
+        # sidecar start to the second (< 1 s)
+        assert -1.0 <= (lap["start_time"] - start).total_seconds() - t0 <= 3.0, n
     assert sum(lap["total_distance"] for lap in laps) == pytest.approx(dist[-1], abs=0.05)
     # positions: the climb's start at each lap's start, then along the straight road
     lat0, lon0 = pts[0][0], pts[0][1]
