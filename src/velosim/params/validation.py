@@ -62,7 +62,7 @@ POSITIVE = ("w", "g", "rR", "rF", "mR", "mB", "mH", "mF")
 COVERAGE = 2.0
 
 # Relative slack on the triangle inequality (a thin disc has Iyy = 2 Ixx exactly).
-_TRIANGLE_RTOL = 1e-9
+TRIANGLE_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -93,25 +93,46 @@ def check_number(name: str, value: object) -> float:
     except (TypeError, ValueError, OverflowError):
         raise ParameterError(name, value, "a finite number") from None
     if not math.isfinite(out):
-        raise ParameterError(name, value, "a finite number")
+        raise finite_error(name, value).error(None)
     return out
 
 
 def range_findings(values: Mapping[str, float]) -> list[Finding]:
     """Signs, plausible ranges and the steer axis tilt (all errors)."""
     out = []
-    for name, (lo, hi, unit) in PLAUSIBLE.items():
+    for name, (lo, hi, _) in PLAUSIBLE.items():
         v = values[name]
         if name in POSITIVE and not v > 0.0:
-            out.append(Finding(ERROR, name, v, "a positive number"))
+            out.append(positive_error(name, v))
         elif not lo <= v <= hi:
-            out.append(Finding(ERROR, name, v, f"a plausible value in [{lo:g}, {hi:g}] {unit}"))
+            out.append(plausible_error(name, v))
     lam = values["lam"]
-    if not -math.pi / 2.0 < lam < math.pi / 2.0:
-        # the steer axis may lean back (lam > 0), stand vertical or lean forward (lam < 0);
-        # at +-pi/2 it would lie horizontal
-        out.append(Finding(ERROR, "lam", lam, "a steer axis tilt in (-pi/2, pi/2) rad"))
+    if not TILT[0] < lam < TILT[1]:
+        out.append(tilt_error(lam))
     return out
+
+
+#: The open interval of steer axis tilts (rad): the steer axis may lean back (lam > 0), stand
+#: vertical or lean forward (lam < 0); at +-pi/2 it would lie horizontal.
+TILT = (-math.pi / 2.0, math.pi / 2.0)
+
+
+def positive_error(name: str, value: float) -> Finding:
+    return Finding(ERROR, name, value, "a positive number")
+
+
+def plausible_error(name: str, value: float) -> Finding:
+    lo, hi, unit = PLAUSIBLE[name]
+    return Finding(ERROR, name, value, f"a plausible value in [{lo:g}, {hi:g}] {unit}")
+
+
+def tilt_error(value: float) -> Finding:
+    return Finding(ERROR, "lam", value, "a steer axis tilt in (-pi/2, pi/2) rad")
+
+
+def finite_error(name: str, value: object) -> Finding:
+    """What `check_number` raises for a value that is not finite, as a Finding."""
+    return Finding(ERROR, name, value, "a finite number")
 
 
 def _sigma(uncertainties: Mapping[str, float], *terms: tuple[str, float]) -> float:
@@ -126,20 +147,36 @@ def _wheel(values: Mapping[str, float], uncertainties: Mapping[str, float], body
     of Meijaard 2007 eqs A17-A20, and in m_eff, which a flywheel turning with the wheel can
     raise past what one rigid wheel has; BicycleParameters' optimised designs do so)."""
     ixx, iyy = values[xx], values[yy]
-    label = f"{xx}/{yy}"
-    shown = {xx: ixx, yy: iyy}
     if not (ixx > 0.0 and iyy > 0.0):
-        return [Finding(ERROR, label, shown, f"positive moments of inertia of {body}")]
-    excess = iyy - 2.0 * ixx
-    if excess <= _TRIANGLE_RTOL * iyy:
+        return [wheel_moment_error(body, xx, yy, ixx, iyy)]
+    if iyy - 2.0 * ixx <= TRIANGLE_RTOL * iyy:
         return []
+    return [wheel_triangle_warning(uncertainties, body, xx, yy, ixx, iyy)]
+
+
+def wheel_moment_error(body: str, xx: str, yy: str, ixx: float, iyy: float) -> Finding:
+    """A wheel's moment that is not positive (the message of `_wheel` and the table path)."""
+    return Finding(ERROR, f"{xx}/{yy}", {xx: ixx, yy: iyy},
+                   f"positive moments of inertia of {body}")
+
+
+def wheel_triangle_warning(uncertainties: Mapping[str, float], body: str, xx: str, yy: str,
+                           ixx: float, iyy: float) -> Finding:
+    """A wheel past Iyy <= 2 Ixx (the message of `_wheel` and the table path)."""
+    excess = iyy - 2.0 * ixx
     sigma = _sigma(uncertainties, (yy, 1.0), (xx, 2.0))
     level = (f"the excess {excess:.3g} kg m^2 is within {COVERAGE:g} times its stated "
              f"uncertainty {sigma:.3g}" if excess <= COVERAGE * sigma else
              f"{excess / (2 * ixx):.2%} past it: more spin inertia than a rigid wheel can have, "
              f"taken as a flywheel turning with the wheel")
-    return [Finding(WARNING, label, shown, f"principal moments of {body} obeying the triangle "
-                    f"inequality {yy} <= 2 {xx} (got {iyy:.6g} > {2 * ixx:.6g}; {level})")]
+    return Finding(WARNING, f"{xx}/{yy}", {xx: ixx, yy: iyy},
+                   f"principal moments of {body} obeying the triangle inequality {yy} <= 2 {xx} "
+                   f"(got {iyy:.6g} > {2 * ixx:.6g}; {level})")
+
+
+def frame_names(b: str) -> tuple[str, str, str, str]:
+    """The inertia parameters of frame ``b`` ("B" or "H"): xx, yy, zz, xz."""
+    return (f"I{b}xx", f"I{b}yy", f"I{b}zz", f"I{b}xz")
 
 
 def _frame(values: Mapping[str, float], uncertainties: Mapping[str, float], body: str,
@@ -147,36 +184,68 @@ def _frame(values: Mapping[str, float], uncertainties: Mapping[str, float], body
     """A frame, [[Ixx, 0, Ixz], [0, Iyy, 0], [Ixz, 0, Izz]]: its x-z block positive definite
     (error: it enters the mass matrix); Iyy > 0 and the triangle inequality of the principal
     moments (warnings: they always involve Iyy, which no equation uses)."""
-    names = (f"I{b}xx", f"I{b}yy", f"I{b}zz", f"I{b}xz")
-    ixx, iyy, izz, ixz = (values[n] for n in names)
-    label = "/".join(names)
-    shown = dict(zip(names, (ixx, iyy, izz, ixz), strict=True))
+    moments = tuple(values[n] for n in frame_names(b))
+    ixx, iyy, izz, ixz = moments
     xz = np.linalg.eigvalsh(np.array([[ixx, ixz], [ixz, izz]]))
     if not np.all(xz > 0.0):
-        return [Finding(ERROR, label, shown, f"a positive definite inertia tensor of {body} "
-                        f"(principal moments in the x-z plane {xz.tolist()})")]
+        return [frame_tensor_error(body, b, moments, xz.tolist())]
     if not iyy > 0.0:
-        return [Finding(WARNING, label, shown, f"a positive I{b}yy of {body} (got {iyy:g}); "
-                        f"I{b}yy does not enter the lateral equations and is kept as given")]
+        return [frame_yy_warning(body, b, moments)]
     p1, p2, p3 = np.sort(np.append(xz, iyy))
-    if p3 <= (p1 + p2) * (1.0 + _TRIANGLE_RTOL):
+    if p3 <= (p1 + p2) * (1.0 + TRIANGLE_RTOL):
         return []
+    return [frame_triangle_warning(uncertainties, body, b, moments, float(p1), float(p2),
+                                   float(p3))]
+
+
+def _frame_shown(b: str, moments: tuple[float, ...]) -> tuple[str, dict[str, float]]:
+    names = frame_names(b)
+    return "/".join(names), dict(zip(names, moments, strict=True))
+
+
+def frame_tensor_error(body: str, b: str, moments: tuple[float, ...],
+                       xz: list[float]) -> Finding:
+    """A frame whose x-z block is not positive definite (``xz``: its eigenvalues)."""
+    label, shown = _frame_shown(b, moments)
+    return Finding(ERROR, label, shown, f"a positive definite inertia tensor of {body} "
+                   f"(principal moments in the x-z plane {xz})")
+
+
+def frame_yy_warning(body: str, b: str, moments: tuple[float, ...]) -> Finding:
+    """A frame whose yy moment is not positive."""
+    label, shown = _frame_shown(b, moments)
+    return Finding(WARNING, label, shown, f"a positive I{b}yy of {body} (got {moments[1]:g}); "
+                   f"I{b}yy does not enter the lateral equations and is kept as given")
+
+
+def frame_triangle_warning(uncertainties: Mapping[str, float], body: str, b: str,
+                           moments: tuple[float, ...], p1: float, p2: float,
+                           p3: float) -> Finding:
+    """A frame whose principal moments p1 <= p2 <= p3 miss the triangle inequality."""
+    label, shown = _frame_shown(b, moments)
     miss = p3 - (p1 + p2)
-    sigma = uncertainties.get(names[1], 0.0)
+    sigma = uncertainties.get(frame_names(b)[1], 0.0)
     level = (f"within {COVERAGE:g} times the stated uncertainty {sigma:.3g} of I{b}yy"
              if miss <= COVERAGE * sigma else f"{miss / (p1 + p2):.2%} past it")
-    return [Finding(WARNING, label, shown, f"principal moments of {body} obeying the triangle "
-                    f"inequality I3 <= I1 + I2 (got {p3:.6g} > {p1:.6g} + {p2:.6g}, {level}); "
-                    f"I{b}yy does not enter the lateral equations and is kept as given")]
+    return Finding(WARNING, label, shown, f"principal moments of {body} obeying the triangle "
+                   f"inequality I3 <= I1 + I2 (got {p3:.6g} > {p1:.6g} + {p2:.6g}, {level}); "
+                   f"I{b}yy does not enter the lateral equations and is kept as given")
+
+
+#: The four bodies' inertia checks, in the order they are reported: (kind, body, names).
+WHEELS = (("the rear wheel", "IRxx", "IRyy"), ("the front wheel", "IFxx", "IFyy"))
+FRAMES = (("the rear frame", "B"), ("the front frame", "H"))
 
 
 def inertia_findings(values: Mapping[str, float],
                      uncertainties: Mapping[str, float]) -> list[Finding]:
     """The four bodies' inertia tensors (wheels, then frames)."""
-    return (_wheel(values, uncertainties, "the rear wheel", "IRxx", "IRyy")
-            + _wheel(values, uncertainties, "the front wheel", "IFxx", "IFyy")
-            + _frame(values, uncertainties, "the rear frame", "B")
-            + _frame(values, uncertainties, "the front frame", "H"))
+    out: list[Finding] = []
+    for body, xx, yy in WHEELS:
+        out += _wheel(values, uncertainties, body, xx, yy)
+    for body, b in FRAMES:
+        out += _frame(values, uncertainties, body, b)
+    return out
 
 
 def uncertainty_findings(uncertainties: Mapping[str, float]) -> list[Finding]:
@@ -207,7 +276,11 @@ def enforce(found: list[Finding], source: str | None, strict: bool = False) -> N
             raise f.error(source)
     for f in found:
         if strict:
-            err = f.error(source)
-            raise ParameterError(err.field, err.value, f"{err.expected} [a warning, an error "
-                                 "under strict]", source)
+            raise strict_error(f, source)
         warnings.warn(f.message(source), VelosimWarning, stacklevel=4)
+
+
+def strict_error(warning: Finding, source: str | None) -> ParameterError:
+    """A warning as the error ``strict`` makes of it."""
+    return ParameterError(warning.field, warning.value, f"{warning.expected} [a warning, an "
+                          "error under strict]", source)
