@@ -2,12 +2,19 @@
 changed spec through the command line, the missing extra named."""
 
 import ast
+import contextlib
 import json
+import os
+import socket
+import subprocess
+import sys
+import threading
 from pathlib import Path
 
 import pytest
 
 from velosim.cli import run as cli
+from velosim.sweep.dataset import part_files
 
 GRID = """
 kind = "stability"
@@ -53,17 +60,79 @@ def test_bad_options(tmp_path, write_spec, capsys, args, text):
     assert code == 2 and text in err and err.count("\n") == 1
 
 
-def test_unreachable_scheduler_is_one_line(tmp_path, write_spec, capsys, monkeypatch):
-    import socket
+def _velosim(args, timeout=90):
+    """``python -m velosim ARGS`` as its own process (a client left behind shows at its exit)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(Path(__file__).resolve().parents[2] / "src") + os.pathsep + \
+        env.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-m", "velosim", *args], env=env, timeout=timeout,
+                          capture_output=True, text=True)
 
-    monkeypatch.setattr("velosim.sweep.execute.CONNECT_TIMEOUT", "1s")
+
+@pytest.fixture
+def silent_server():
+    """The address of a TCP server that accepts connections and never says a word."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    held, stop = [], threading.Event()
+
+    def accept():
+        server.settimeout(0.2)
+        while not stop.is_set():
+            with contextlib.suppress(OSError):
+                held.append(server.accept()[0])
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        stop.set()
+        thread.join(5)
+        for conn in held:
+            conn.close()
+        server.close()
+
+
+def _closed_port() -> int:
     with socket.socket() as s:            # a port nobody listens on
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    code = cli(["sweep", str(write_spec(GRID)), "--out", str(tmp_path / "o"), "--scheduler",
-                f"tcp://127.0.0.1:{port}"])
-    err = capsys.readouterr().err
-    assert code == 2 and "cannot connect" in err and err.count("\n") == 1
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize(("address", "text"), [
+    ("garbage", "--scheduler = 'garbage': expected a Dask scheduler address"),
+    ("tcp://127.0.0.1:99999", "expected a Dask scheduler address"),
+    ("closed", "cannot connect (Connection refused)"),
+    ("silent", "cannot connect to a Dask scheduler there within"),
+])
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_writes_nothing(
+        tmp_path, write_spec, silent_server, address, text):
+    address = {"closed": f"tcp://127.0.0.1:{_closed_port()}", "silent": silent_server
+               }.get(address, address)
+    out = tmp_path / "X"
+    done = _velosim(["sweep", str(write_spec(GRID)), "--out", str(out), "--scheduler",
+                     address])
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and text in done.stderr, done.stderr
+    assert address.split("//")[-1] in done.stderr        # the address is named
+    assert "Exception ignored" not in done.stderr and "Traceback" not in done.stderr
+    assert not out.exists()                              # nothing created, nothing half-written
+
+
+def test_a_scheduler_that_cannot_be_reached_keeps_an_existing_out(tmp_path, write_spec,
+                                                                  capsys):
+    out = tmp_path / "out"
+    spec = write_spec(GRID)
+    assert cli(["sweep", str(spec), "--out", str(out), "--workers", "0", "--json"]) == 0
+    part_files(out)[-1].unlink()                          # a chunk to redo
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    capsys.readouterr()
+    code = cli(["sweep", str(spec), "--out", str(out), "--scheduler",
+                f"tcp://127.0.0.1:{_closed_port()}"])
+    assert code == 2 and capsys.readouterr().err.count("\n") == 1
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
 
 
 def test_bad_spec_file(tmp_path, write_spec, capsys):

@@ -96,7 +96,7 @@ def test_bad_specs_are_refused_in_one_line(write_spec, body, key):
 def test_unreadable_and_invalid_files(tmp_path, write_spec):
     with pytest.raises(DataFileError, match="cannot read"):
         load_spec(tmp_path / "missing.toml")
-    with pytest.raises(DataFileError, match="invalid TOML"):
+    with pytest.raises(DataFileError, match="not valid TOML"):
         load_spec(write_spec("kind = = 3"))
 
 

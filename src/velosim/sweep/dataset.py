@@ -48,8 +48,10 @@ def _manifest(job, n_chunks: int, chunk_size: int) -> dict[str, Any]:
             "sampled": [d.name for d in job.spec.distributions], "document": job.document}
 
 
-def open_output(out: Path, job, chunk_size: int) -> tuple[int, set[int]]:
-    """Make ``out`` the sweep's directory; returns (chunk size, indices of finished chunks).
+def check_output(out: Path, job, chunk_size: int) -> tuple[int, int, set[int]]:
+    """What ``out`` holds of this sweep, without writing anything: (chunk size, number of
+    chunks, indices of the finished chunks). `create_output` makes it the sweep's directory
+    once the sweep can run (its cluster reached).
 
     Raises ParameterError (one line) if ``out`` is a file, is not empty and not a sweep
     directory, or holds the results of another spec or another velosim version.
@@ -57,42 +59,49 @@ def open_output(out: Path, job, chunk_size: int) -> tuple[int, set[int]]:
     if out.exists() and not out.is_dir():
         raise ParameterError("--out", str(out), "a directory (it is a file)")
     manifest_path = out / MANIFEST
-    if manifest_path.exists():
-        try:
-            old = json.loads(manifest_path.read_text(encoding="utf-8"))
-            if old.get("format") != FORMAT:
-                raise ValueError
-        except (OSError, ValueError):
-            raise DataFileError(str(manifest_path), "not a velosim sweep manifest") from None
-        if old.get("digest") != job.digest:
-            if old.get("velosim") != __version__:
-                why = f"velosim {old.get('velosim')}, this is {__version__}"
-            else:
-                why = "another spec or other base data: " + _difference(old.get("document"),
-                                                                       job.document)
-            raise ParameterError("--out", str(out), f"a new directory or the one of this "
-                                 f"sweep: it holds the results of another sweep ({why}); "
-                                 "choose another --out or remove it")
-        chunk_size = int(old["chunk_size"])
-        n_chunks = int(old["n_chunks"])
-    else:
+    if not manifest_path.exists():
         strangers = [p.name for p in out.iterdir() if not p.name.startswith(".")
                      and p.name not in OWN_FILES] if out.exists() else []
         if strangers:
             raise ParameterError("--out", str(out), "an empty or new directory, or one a "
                                  f"sweep wrote (it holds {strangers[0]!r} and no {MANIFEST})")
-        n_chunks = -(-job.spec.n_designs // chunk_size)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
+        return chunk_size, -(-job.spec.n_designs // chunk_size), set()
+    try:
+        old = json.loads(manifest_path.read_text(encoding="utf-8"))
+        if old.get("format") != FORMAT:
+            raise ValueError
+        chunk_size, n_chunks = int(old["chunk_size"]), int(old["n_chunks"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise DataFileError(str(manifest_path), "not a velosim sweep manifest") from None
+    if old.get("digest") != job.digest:
+        if old.get("velosim") != __version__:
+            why = f"velosim {old.get('velosim')}, this is {__version__}"
+        else:
+            why = "another spec or other base data: " + _difference(old.get("document"),
+                                                                   job.document)
+        raise ParameterError("--out", str(out), f"a new directory or the one of this "
+                             f"sweep: it holds the results of another sweep ({why}); "
+                             "choose another --out or remove it")
+    return chunk_size, n_chunks, finished_chunks(out, job.digest, n_chunks, chunk_size,
+                                                 job.spec.n_designs)
+
+
+def create_output(out: Path, job, chunk_size: int, n_chunks: int) -> None:
+    """Make ``out`` the sweep's directory (after `check_output`): created with its manifest,
+    the temporary files of a killed run and the part files that are not this sweep's whole
+    chunks removed."""
+    manifest_path = out / MANIFEST
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        if not manifest_path.exists():
             atomic_write_text(manifest_path, json.dumps(_manifest(job, n_chunks, chunk_size),
                                                         indent=1, allow_nan=True))
-        except OSError as exc:
-            raise ParameterError("--out", str(out), f"a directory velosim can create and "
-                                 f"write ({exc.strerror})") from None
-    for stale in out.glob(".part-*"):   # temporary files of a killed run
-        stale.unlink(missing_ok=True)
-    return chunk_size, finished_chunks(out, job.digest, n_chunks, chunk_size,
-                                       job.spec.n_designs)
+        for stale in out.glob(".part-*"):   # temporary files of a killed run
+            stale.unlink(missing_ok=True)
+    except OSError as exc:
+        raise ParameterError("--out", str(out), f"a directory velosim can create and "
+                             f"write ({exc.strerror})") from None
+    finished_chunks(out, job.digest, n_chunks, chunk_size, job.spec.n_designs, remove=True)
 
 
 def _difference(old: Any, new: Any, path: str = "") -> str:
@@ -107,8 +116,9 @@ def _difference(old: Any, new: Any, path: str = "") -> str:
 
 
 def finished_chunks(out: Path, digest: str, n_chunks: int, chunk_size: int,
-                    n_designs: int) -> set[int]:
-    """Indices of the chunks whose file is whole and from this sweep (others are removed)."""
+                    n_designs: int, remove: bool = False) -> set[int]:
+    """Indices of the chunks whose file is whole and from this sweep (with ``remove``, the
+    other part files are deleted: a chunk not whole is computed again)."""
     import pyarrow.parquet as pq
 
     done = set()
@@ -123,7 +133,7 @@ def finished_chunks(out: Path, digest: str, n_chunks: int, chunk_size: int,
             ok = False
         if ok:
             done.add(index)
-        else:
+        elif remove:
             path.unlink(missing_ok=True)   # not written by this sweep's atomic writer: redo
     return done
 

@@ -3,8 +3,11 @@
 - No address: a ``distributed.LocalCluster`` on this machine, one single-threaded worker
   process per core (or ``workers``), no dashboard; closed at the end.
 - ``scheduler="tcp://HOST:8786"``: an existing cluster (``dask scheduler`` and ``dask worker``
-  processes, on any machines that have this velosim installed); checked first: every worker
-  must import velosim at the driver's version.
+  processes, on any machines that have this velosim installed); checked first, each step
+  bounded by :data:`CONNECT_TIMEOUT`: the address is well formed, something listens there
+  (a plain TCP connection, which names the reason: refused, unknown host), it answers as a
+  Dask scheduler (its ``identity``), and every worker imports velosim at the driver's version.
+  A failure is one line naming the address; no client is left behind to complain at exit.
 - ``client``: a ``distributed.Client`` the caller owns (kept open).
 
 The prepared sweep (spec and payload) is scattered once to every worker; each task carries two
@@ -16,18 +19,26 @@ elsewhere by the scheduler; a chunk's result is written once, when its task comp
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
+import contextlib
 import logging
 import os
-from collections.abc import Callable, Iterable
+import socket
+from collections.abc import Callable, Iterable, Iterator
 
 from velosim import __version__
 from velosim.errors import ParameterError, VelosimError
 from velosim.sweep.kinds import DesignRefused, Job, evaluate_chunk
 
-#: How long to try to reach a --scheduler before giving up.
-CONNECT_TIMEOUT = "10s"
+#: How long (s) each step of reaching a --scheduler may take before giving up.
+CONNECT_TIMEOUT = 5.0
+#: How long (s) to wait for the first worker of a --scheduler's cluster.
+WORKER_TIMEOUT = 30.0
 #: Tasks in flight per worker thread.
 TASKS_PER_THREAD = 3
+#: Schemes whose addresses are HOST:PORT over TCP (probed with a plain connection first).
+_TCP_SCHEMES = ("tcp", "tls", "ws", "wss")
 
 
 class SchedulerError(VelosimError):
@@ -48,25 +59,103 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _connect(scheduler: str | None, workers: int | None):
-    from distributed import Client, LocalCluster
+def _scheduler_address(address: str) -> tuple[str, str, int | None]:
+    """(the address with its scheme, scheme, port) of a --scheduler, or a ParameterError."""
+    from distributed.comm.addressing import parse_address, parse_host_port
 
-    if scheduler is not None:
+    expected = "a Dask scheduler address such as tcp://HOST:8786"
+    try:
+        scheme, location = parse_address(address.strip(), strict=False)
+        if scheme not in _TCP_SCHEMES:
+            return f"{scheme}://{location}", scheme, None
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError):
+        raise ParameterError("--scheduler", address, expected) from None
+    if not host or not 0 < port < 65536:
+        raise ParameterError("--scheduler", address, expected)
+    return f"{scheme}://{location}", scheme, port
+
+
+def _probe(address: str, scheme: str, timeout: float) -> None:
+    """Something listens at a TCP address (the reason when not: refused, unknown host...)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    host, port = parse_host_port(parse_address(address)[1])
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except TimeoutError:
+        raise SchedulerError(f"--scheduler {address}: nothing answered within "
+                             f"{timeout:g} s") from None
+    except OSError as exc:
+        raise SchedulerError(f"--scheduler {address}: cannot connect "
+                             f"({exc.strerror or exc})") from None
+
+
+async def _identity(address: str, timeout: float):
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity"})
+        return await comm.read()
+    finally:
+        await comm.close()
+
+
+def _check_is_scheduler(address: str, timeout: float) -> None:
+    """A Dask scheduler answers at ``address`` within ``timeout`` (asked in a thread of its
+    own, so that a caller inside an event loop, a notebook, can ask too)."""
+    def ask():
+        return asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
         try:
-            return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SchedulerError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-    cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                           processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
-    return Client(cluster, set_as_default=False), cluster
+            answer = pool.submit(ask).result()
+        except (OSError, TimeoutError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else "no answer"
+            raise SchedulerError(f"--scheduler {address}: cannot connect to a Dask scheduler "
+                                 f"there within {timeout:g} s ({reason})") from None
+        except Exception as exc:  # a server that speaks something else: one line
+            raise SchedulerError(f"--scheduler {address}: no Dask scheduler answers there "
+                                 f"({type(exc).__name__})") from None
+    if not (isinstance(answer, dict) and answer.get("type") == "Scheduler"):
+        raise SchedulerError(f"--scheduler {address}: the server there is not a Dask "
+                             "scheduler")
+
+
+def _discard(client) -> None:
+    """Close a client whose start failed, quietly and at once (left to the garbage
+    collector, distributed's ``Client.__del__`` would print a traceback and wait 2 x its
+    timeout)."""
+    with contextlib.suppress(Exception):
+        client.close(timeout=1)
+    client.status = "closed"
+
+
+def _connect_scheduler(address: str):
+    from distributed import Client
+
+    target, scheme, port = _scheduler_address(address)
+    if port is not None:
+        _probe(target, scheme, CONNECT_TIMEOUT)
+    _check_is_scheduler(target, CONNECT_TIMEOUT)
+    client = Client.__new__(Client)    # a reference to close if __init__ fails
+    try:
+        client.__init__(target, timeout=f"{CONNECT_TIMEOUT}s", set_as_default=False)
+    except Exception as exc:
+        _discard(client)
+        raise SchedulerError(f"--scheduler {target}: cannot connect "
+                             f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+                             ) from None
+    return client
 
 
 def _check_workers(client, address: str) -> None:
     try:
-        client.wait_for_workers(1, timeout=30)
+        client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
     except (TimeoutError, OSError):
-        raise SchedulerError(f"{address}: no worker joined the scheduler within 30 s") from None
+        raise SchedulerError(f"{address}: no worker joined the scheduler within "
+                             f"{WORKER_TIMEOUT:g} s") from None
     try:
         versions = client.run(_worker_velosim_version)
     except Exception as exc:  # whatever a worker raises, it is one line here
@@ -78,54 +167,72 @@ def _check_workers(client, address: str) -> None:
                                  f"driver {__version__}: install the same version on both")
 
 
-def run_on_dask(job: Job, todo: Iterable[tuple[int, int, int]],
-                write: Callable[[int, int, int, object], None], *, workers: int | None = None,
-                scheduler: str | None = None, client=None) -> None:
-    """Evaluate the chunks ``todo`` ((index, start, stop) each) on Dask; ``write(index, start,
-    stop, table)`` each result on the driver as it arrives."""
-    from distributed import KilledWorker, as_completed
+@contextlib.contextmanager
+def dask_client(*, workers: int | None = None, scheduler: str | None = None,
+                client=None) -> Iterator:
+    """A ``distributed.Client`` whose workers run this velosim (see the module docstring):
+    the caller's ``client``, one of the cluster at ``scheduler``, or of a LocalCluster of
+    ``workers`` processes; those made here are closed at the end."""
+    from distributed import Client, LocalCluster
 
     if workers is not None and workers < 1:
         raise ParameterError("--workers", workers, "a number of worker processes >= 1")
-    own_client, cluster = (None, None) if client is not None else _connect(scheduler, workers)
-    client = client if client is not None else own_client
+    own, cluster = None, None
     try:
-        _check_workers(client, scheduler or "the local cluster")
-        shared = client.scatter(job, broadcast=True, hash=False)
-        threads = max(1, sum(client.nthreads().values()))
-        pending = iter(todo)
-        chunk_of = {}
-
-        def submit_next():
-            chunk = next(pending, None)
-            if chunk is None:
-                return None
-            index, start, stop = chunk
-            future = client.submit(evaluate_chunk, shared, start, stop, pure=False,
-                                   key=f"velosim-sweep-{job.digest[:16]}-{index}")
-            chunk_of[future.key] = chunk
-            return future
-
-        first = [f for f in (submit_next() for _ in range(TASKS_PER_THREAD * threads)) if f]
-        running = as_completed(first, loop=client.loop)
-        for future in running:
-            chunk = chunk_of.pop(future.key)
-            try:
-                table = future.result()
-            except KilledWorker as exc:
-                raise SchedulerError(f"chunk {chunk[0]} (designs {chunk[1]}-{chunk[2] - 1}) "
-                                     f"killed every worker that ran it ({exc}); finished chunks "
-                                     "are kept: rerun to resume") from None
-            if isinstance(table, DesignRefused):
-                raise table.as_error(job.spec.source)
-            write(*chunk, table)
-            future.release()
-            del table
-            nxt = submit_next()
-            if nxt is not None:
-                running.add(nxt)
+        if client is None and scheduler is not None:
+            own = _connect_scheduler(scheduler)
+        elif client is None:
+            cluster = LocalCluster(n_workers=workers or default_workers(),
+                                   threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+            own = Client(cluster, set_as_default=False)
+        active = client if client is not None else own
+        _check_workers(active, scheduler or "the local cluster")
+        yield active
     finally:
-        if own_client is not None:
-            own_client.close()
+        if own is not None:
+            own.close()
         if cluster is not None:
             cluster.close()
+
+
+def run_on_dask(client, job: Job, todo: Iterable[tuple[int, int, int]],
+                write: Callable[[int, int, int, object], None]) -> None:
+    """Evaluate the chunks ``todo`` ((index, start, stop) each) on ``client``'s cluster
+    (`dask_client`); ``write(index, start, stop, table)`` each result on the driver as it
+    arrives."""
+    from distributed import KilledWorker, as_completed
+
+    shared = client.scatter(job, broadcast=True, hash=False)
+    threads = max(1, sum(client.nthreads().values()))
+    pending = iter(todo)
+    chunk_of = {}
+
+    def submit_next():
+        chunk = next(pending, None)
+        if chunk is None:
+            return None
+        index, start, stop = chunk
+        future = client.submit(evaluate_chunk, shared, start, stop, pure=False,
+                               key=f"velosim-sweep-{job.digest[:16]}-{index}")
+        chunk_of[future.key] = chunk
+        return future
+
+    first = [f for f in (submit_next() for _ in range(TASKS_PER_THREAD * threads)) if f]
+    running = as_completed(first, loop=client.loop)
+    for future in running:
+        chunk = chunk_of.pop(future.key)
+        try:
+            table = future.result()
+        except KilledWorker as exc:
+            raise SchedulerError(f"chunk {chunk[0]} (designs {chunk[1]}-{chunk[2] - 1}) "
+                                 f"killed every worker that ran it ({exc}); finished chunks "
+                                 "are kept: rerun to resume") from None
+        if isinstance(table, DesignRefused):
+            raise table.as_error(job.spec.source)
+        write(*chunk, table)
+        future.release()
+        del table
+        nxt = submit_next()
+        if nxt is not None:
+            running.add(nxt)

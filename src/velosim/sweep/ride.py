@@ -20,7 +20,6 @@ from __future__ import annotations
 import copy
 import json
 import re
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -28,12 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from velosim.errors import DataFileError, ParameterError, VelosimError
+from velosim.errors import ParameterError, VelosimError
 from velosim.sweep.kinds import axis_error, check_names, refusal
-from velosim.sweep.spec import SweepSpec, read_text
+from velosim.sweep.spec import SweepSpec, read_toml
+from velosim.text.toml import loads as toml_loads
 
 OPTION_KEYS = {"scenario"}
 SUMMARY_NUMBERS = ("time_s", "distance_m", "mean_speed_m_s", "max_abs_roll_deg", "wall_time_s")
+DEMO_SOURCE = "velosim/scenario/data/demo.toml"
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(?P<index>(\[\d+\])*)$")
 
 
@@ -52,15 +53,9 @@ def _read_scenario(spec: SweepSpec) -> tuple[dict, str, Path | None]:
                              source=spec.source)
     if name == "demo":
         text = (resources.files("velosim.scenario") / "data" / "demo.toml").read_text("utf-8")
-        source, base = "velosim/scenario/data/demo.toml", None
-    else:
-        path = Path(spec.resolve(name))
-        text = read_text(path, "the scenario")
-        source, base = str(path), path.parent
-    try:
-        return tomllib.loads(text), source, base
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(source, f"invalid TOML: {exc}") from None
+        return toml_loads(text, DEMO_SOURCE), DEMO_SOURCE, None
+    path = Path(spec.resolve(name))
+    return read_toml(path, "the scenario"), str(path), path.parent
 
 
 def set_key(table: dict, dotted: str, value: Any) -> None:

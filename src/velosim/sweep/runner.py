@@ -17,7 +17,8 @@ from typing import Any
 
 from velosim.errors import ParameterError
 from velosim.sweep.dataset import (
-    open_output,
+    check_output,
+    create_output,
     part_files,
     read_manifest,
     read_results,
@@ -70,15 +71,16 @@ def sweep(spec: SweepSpec | dict | str | Path, out: str | Path, *, workers: int 
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int)
                                    or chunk_size < 1):
         raise ParameterError("chunk_size", chunk_size, "an integer number of designs >= 1")
+    if workers is not None and workers < 0:
+        raise ParameterError("workers", workers, "a number of worker processes >= 0")
     job = prepare(spec)
     out = Path(out)
-    size, done = open_output(out, job, chunk_size or chunk_size_for(spec.kind, spec.n_designs))
+    size, n_chunks, done = check_output(out, job, chunk_size or chunk_size_for(
+        spec.kind, spec.n_designs))
     every = chunks(spec.n_designs, size)
     todo = [c for c in every if c[0] not in done]
     resumed = spec.n_designs - sum(stop - start for _, start, stop in todo)
     finished = [resumed]
-    if progress is not None:
-        progress(resumed, spec.n_designs)
 
     def write(index: int, start: int, stop: int, table) -> None:
         write_chunk(out, index, table, job)
@@ -86,16 +88,28 @@ def sweep(spec: SweepSpec | dict | str | Path, out: str | Path, *, workers: int 
         if progress is not None:
             progress(finished[0], spec.n_designs)
 
-    if todo and workers == 0:    # in this process, one chunk after another
+    def begin() -> None:
+        """--out made the sweep's directory: only once the sweep can run (nothing is written
+        for a cluster that cannot be reached)."""
+        create_output(out, job, size, n_chunks)
+        if progress is not None:
+            progress(resumed, spec.n_designs)
+
+    if not todo:
+        begin()
+    elif workers == 0:    # in this process, one chunk after another
+        begin()
         for index, start, stop in todo:
             table = evaluate_chunk(job, start, stop)
             if isinstance(table, DesignRefused):
                 raise table.as_error(spec.source)
             write(index, start, stop, table)
-    elif todo:
-        from velosim.sweep.execute import run_on_dask
+    else:
+        from velosim.sweep.execute import dask_client, run_on_dask
 
-        run_on_dask(job, todo, write, workers=workers, scheduler=scheduler, client=client)
+        with dask_client(workers=workers, scheduler=scheduler, client=client) as active:
+            begin()
+            run_on_dask(active, job, todo, write)
     return SweepReport(out, spec.kind, spec.n_designs, len(every), resumed,
                        finished[0] - resumed, time.perf_counter() - t0, job.digest)
 

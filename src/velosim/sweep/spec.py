@@ -24,12 +24,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from velosim.errors import DataFileError, ParameterError
+from velosim.errors import ParameterError
+from velosim.text.files import read_text
+from velosim.text.toml import loads as toml_loads
 
 KINDS: tuple[str, ...] = ("stability", "comfort", "ride")
 TOP_KEYS = {"kind", "bicycle", "vary", "sample", "name", "description", *KINDS}
@@ -38,6 +39,8 @@ SAMPLE_KEYS = {"n", "seed", "normal", "uniform", "from"}
 MAX_DESIGNS = 100_000_000
 #: Most values on one axis of the grid given by start/stop/num.
 MAX_AXIS = 10_000_000
+#: Largest file a spec is or names (bytes): specs, scenarios and parameter files are kilobytes.
+MAX_FILE_BYTES = 16 * 1024**2
 
 
 @dataclass(frozen=True)
@@ -276,24 +279,23 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>", base_dir: Path | No
     return spec
 
 
-def read_text(path: str | Path, what: str) -> str:
-    """A UTF-8 text file named in a spec; a failure is one DataFileError naming it."""
-    try:
-        return Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DataFileError(str(path), f"cannot read {what} ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise DataFileError(str(path), f"{what} is not a UTF-8 text file") from None
+def read_file(path: str | Path, what: str) -> str:
+    """A text file a sweep reads (the spec, a file it names) through the project's one reader:
+    a regular file (not a device or a FIFO), at most :data:`MAX_FILE_BYTES`, UTF-8, no NUL;
+    a failure is one DataFileError naming it."""
+    return read_text(path, what, max_bytes=MAX_FILE_BYTES)
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """A TOML file a sweep reads: `read_file`, then the project's bounded TOML parser (nesting
+    at most `velosim.text.toml.MAX_DEPTH` levels); a failure is one DataFileError."""
+    return toml_loads(read_file(path, what), str(path))
 
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and check a sweep specification file (TOML)."""
     p = Path(path)
-    try:
-        data = tomllib.loads(read_text(p, "the sweep spec"))
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(str(p), f"invalid TOML: {exc}") from None
-    return parse_spec(data, str(p), p.parent)
+    return parse_spec(read_toml(p, "the sweep spec"), str(p), p.parent)
 
 
 def spec_from(spec: SweepSpec | dict | str | Path) -> SweepSpec:

@@ -15,7 +15,7 @@ import re
 from pathlib import Path
 
 from velosim.errors import DataFileError
-from velosim.sweep.spec import read_text
+from velosim.sweep.spec import read_file
 
 _GROUPED = re.compile(r"^\((?P<inner>[^()]*)\)\s*(?:[eE](?P<exp>[-+]?\d+))?$")
 
@@ -26,7 +26,7 @@ def read_uncertainties(path: str | Path) -> dict[str, float]:
     if p.suffix.lower() != ".txt":
         raise DataFileError(str(p), "sample.from: expected a BicycleParameters "
                             "<Name>Benchmark.txt file of 'name = value+/-uncertainty' lines")
-    text = read_text(p, "the parameter file")
+    text = read_file(p, "the parameter file")
     out: dict[str, float] = {}
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
