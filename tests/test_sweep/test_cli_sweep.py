@@ -164,16 +164,32 @@ def test_plot_of_the_stable_region(tmp_path, write_spec, capsys):
     assert not (tmp_path / "three").exists()
 
 
-def test_the_missing_extra_is_named(tmp_path, write_spec, capsys, monkeypatch):
-    import importlib.util
-
-    real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "pyarrow" else real(name, *a))
-    code = cli(["sweep", str(write_spec(GRID)), "--out", str(tmp_path / "o")])
+@pytest.mark.parametrize("module", ["dask", "distributed", "pyarrow", "pandas"])
+def test_the_missing_extra_is_named(tmp_path, write_spec, capsys, monkeypatch, module):
+    monkeypatch.setitem(sys.modules, module, None)     # import fails as when not installed
+    out = tmp_path / "o"
+    code = cli(["sweep", str(write_spec(GRID)), "--out", str(out), "--workers", "0"])
     err = capsys.readouterr().err
-    assert code == 2 and "pip install 'velosim[sweep]'" in err and "pyarrow" in err
-    assert err.count("\n") == 1
+    assert code == 2 and "pip install 'velosim[sweep]'" in err and module in err
+    assert err.count("\n") == 1 and not out.exists()
+
+
+def test_a_broken_extra_is_named_too(tmp_path, write_spec):
+    """pyarrow found but failing to import (a broken install): one line, not a traceback."""
+    fake = tmp_path / "site" / "pyarrow"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text('raise ImportError("libarrow.so: cannot open shared '
+                                      'object file")\n')
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path / "site"), str(
+        Path(__file__).resolve().parents[2] / "src"), env.get("PYTHONPATH", "")])
+    out = tmp_path / "o"
+    done = subprocess.run([sys.executable, "-m", "velosim", "sweep", str(write_spec(GRID)),
+                           "--out", str(out), "--workers", "0"], env=env, timeout=120,
+                          capture_output=True, text=True)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "pyarrow" in done.stderr, done.stderr
+    assert "velosim[sweep]" in done.stderr and not out.exists()
 
 
 def test_sweep_is_listed(capsys):

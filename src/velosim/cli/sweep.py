@@ -2,28 +2,23 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import click
 
 from velosim.cli._common import echo_json
-from velosim.errors import ParameterError, VelosimError
+from velosim.errors import ParameterError, optional_import
 
 #: What the sweep needs beyond velosim's own dependencies (the ``sweep`` extra).
-EXTRA_MODULES = ("dask", "distributed", "pyarrow", "pandas")
-
-
-class MissingExtraError(VelosimError):
-    """A command needs an optional extra that is not installed."""
+EXTRA_MODULES = ("dask", "distributed", "pyarrow", "pyarrow.parquet", "pandas")
 
 
 def _require_extra() -> None:
-    missing = [m for m in EXTRA_MODULES if importlib.util.find_spec(m) is None]
-    if missing:
-        raise MissingExtraError(f"velosim sweep needs the 'sweep' extra (missing "
-                                f"{', '.join(missing)}): pip install 'velosim[sweep]'")
+    """Each module of the extra imported (not only found: a broken install fails here too,
+    in one line naming the extra, rather than mid-sweep)."""
+    for module in EXTRA_MODULES:
+        optional_import(module, "velosim sweep", "sweep")
 
 
 @click.command("sweep")
@@ -156,6 +151,8 @@ def _print_summary(s: dict) -> None:
     if s["computed"]:
         table.add_row("rate", f"{s['designs_per_s']:,.0f} designs/s")
     table.add_row("refused", f"{s['refused']:,}")
+    table.add_row("warned", f"{s['warned']:,}" + (" (the texts: the warnings column)"
+                                                 if s["warned"] else ""))
     if s["kind"] == "stability":
         table.add_row("self-stable", f"{s['self_stable']:,} ({s['stable_at_v_max']:,} still "
                       "stable at v_max)")
