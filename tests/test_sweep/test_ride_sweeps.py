@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from velosim.comfort.metrics import comfort_reaction
-from velosim.errors import ParameterError
+from velosim.errors import ParameterError, VelosimWarning
 from velosim.params import load_bicycle
 from velosim.road.surfaces import builtin_road
 from velosim.scenario.ride import ride, ride_summary
@@ -46,12 +46,18 @@ def test_comfort_sweep_is_the_single_design_path_bit_for_bit(tmp_path, client):
             assert row[f"a_w_{p}"] == rc.a_w[p] and row[f"vdv_{p}"] == rc.vdv[p]
             assert row[f"mtvv_{p}"] == rc.mtvv[p]
             assert row[f"crest_factor_{p}"] == rc.crest_factor[p]
+        # ISO 2631-1 Annex C rates whole-body vibration: the Wk points have a reaction, the
+        # handlebar's Wh value (hand-transmitted, ISO 5349-1) has none
+        assert rc.weightings == {"seat_z": "Wk", "frame_z": "Wk", "handlebar_z": "Wh"}
+        for p in ("seat_z", "frame_z"):
             assert row[f"reaction_{p}"] == comfort_reaction(rc.a_w[p])
         assert row["reaction_seat_z"] == rc.reaction and row["lift_off"] == rc.result.lift_off
+        assert list(row["warnings"]) == []
+    assert not any(c.startswith("reaction_handlebar") for c in serial.columns)
     clustered = run(COMFORT, tmp_path / "cluster", client=client)
     pd.testing.assert_frame_equal(serial, clustered)
     s = summarize(tmp_path / "cluster")
-    assert s["designs"] == 8 and s["refused"] == 0
+    assert s["designs"] == 8 and s["refused"] == 0 and s["warned"] == 0
 
 
 def _ride_single(spec_row, base):
@@ -115,3 +121,21 @@ def test_ride_and_comfort_refusals(tmp_path):
     assert all("c3" in r for r in df["refused"][refused])
     assert np.all(np.isnan(df["a_w_seat_z"][refused]))
     assert np.all(df["c3"][refused] < 0) and np.all(df["c3"][~refused] >= 0)
+
+
+def test_a_ride_sweep_records_the_bicycles_warnings_per_design(tmp_path, recwarn):
+    """A bicycle file the validation warns about: each design's warnings column holds the
+    text, nothing is shown per design, the summary counts them."""
+    text = (resources.files("velosim.params") / "data" / "benchmark.toml").read_text("utf-8")
+    warned = tmp_path / "warned.toml"
+    warned.write_text(text.replace("IByy = 11.0", "IByy = 12.9"))
+    spec = {"kind": "ride", "vary": {"duration": {"values": [1.0]},
+                                     "bicycle": {"values": ["benchmark", str(warned)]}}}
+    df = run(spec, tmp_path / "out", workers=0)
+    assert not [w for w in recwarn if issubclass(w.category, VelosimWarning)]
+    assert list(df["warnings"][0]) == []
+    (message,) = df["warnings"][1]
+    with pytest.warns(VelosimWarning) as shown:
+        load_bicycle(str(warned))
+    assert message == str(shown[0].message) and "triangle inequality" in message
+    assert summarize(tmp_path / "out")["warned"] == 1

@@ -4,6 +4,7 @@ refusals; the Parquet dataset, its metadata, resume and a changed spec."""
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -12,10 +13,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from velosim import __version__
-from velosim.errors import ParameterError
+from velosim.errors import ParameterError, VelosimWarning
 from velosim.params import BENCHMARK_FIELDS, Bicycle, load_bicycle
 from velosim.stability import companion_eigenvalues, critical_speeds
-from velosim.sweep import read_results, run, sweep
+from velosim.sweep import read_results, run, summarize, sweep
 from velosim.sweep.dataset import MANIFEST, part_files
 
 GRID = {"kind": "stability", "bicycle": "benchmark",
@@ -60,11 +61,54 @@ def test_sample_with_refusals_equals_the_single_design_path(tmp_path):
     refused = df[df["refused"].notna()]
     assert 0 < len(refused) < 40   # negative masses and the like: refused, not computed
     for row in refused.itertuples():
-        assert math.isnan(row.weave) and "expected" in row.refused
-        with pytest.raises(ParameterError):
+        assert math.isnan(row.weave)
+        with pytest.raises(ParameterError) as exc:
             Bicycle(**{**load_bicycle("benchmark").to_dict(), "mB": row.mB, "xB": row.xB,
                        "c": row.c})
+        e = exc.value
+        assert row.refused == f"{e.field} = {e.value!r}: expected {e.expected}"
     _assert_equals_single_design_path(df)
+
+
+#: 200 designs about the rear frame's triangle inequality (IBxx + IBzz = 12 kg m^2): about
+#: 40 % warned (IByy past it, which no equation uses), some refused (negative masses).
+WARNED = {"kind": "stability", "sample": {"n": 200, "seed": 4, "normal": {
+    "IByy": {"mean": 11.9, "std": 0.5}, "mB": {"mean": 30.0, "std": 20.0}}}}
+
+
+def _per_design_warnings(row) -> list[str]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            Bicycle(**{**load_bicycle("benchmark").to_dict(), "IByy": row.IByy, "mB": row.mB})
+        except ParameterError:
+            return []
+    return [str(w.message) for w in caught if issubclass(w.category, VelosimWarning)]
+
+
+def test_warnings_are_a_column_the_same_in_every_mode(tmp_path, client, capsys):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        serial = run(WARNED, tmp_path / "serial", workers=0)
+    assert not [w for w in caught if issubclass(w.category, VelosimWarning)]  # none shown
+    warned = serial["warnings"].map(len) > 0
+    assert 40 < warned.sum() < 160 and serial["refused"].notna().any()
+    for row in serial.itertuples():
+        assert list(row.warnings) == _per_design_warnings(row)
+    clustered = run(WARNED, tmp_path / "cluster", client=client, chunk_size=64)
+    pd.testing.assert_frame_equal(serial, clustered)
+    assert summarize(tmp_path / "cluster")["warned"] == warned.sum()
+    from velosim.cli import run as cli
+
+    toml = tmp_path / "warned.toml"
+    toml.write_text('kind = "stability"\n[sample]\nn = 200\nseed = 4\n[sample.normal]\n'
+                    'IByy = { mean = 11.9, std = 0.5 }\nmB = { mean = 30.0, std = 20.0 }\n')
+    capsys.readouterr()
+    assert cli(["sweep", str(toml), "--out", str(tmp_path / "cli"), "--workers", "0",
+                "--json"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""                              # no line per design
+    assert json.loads(captured.out)["warned"] == warned.sum()
 
 
 def test_on_a_two_worker_cluster_every_design_equals_the_serial_run(tmp_path, client):

@@ -1,10 +1,13 @@
 """``kind = "comfort"``: ride comfort (ISO 2631-1) of the vibration submodel on a road.
 
 Each design rides one road at one constant speed, exactly as ``velosim comfort ride`` does
-(`velosim.vibration.ride.ride_comfort`: 1 kHz exact discretisation, the lead-in, Wk at the
-saddle, the frame centre and the handlebar), and gives per location a_w (m/s^2), VDV
-(m/s^1.75), MTVV (m/s^2), the crest factor and the comfort reaction (ISO 2631-1 Annex C), and
-whether a tyre would lift off (the linear model outside its validity there).
+(`velosim.vibration.ride.ride_comfort`: 1 kHz exact discretisation, the lead-in, Wk of
+ISO 2631-1 at the saddle and the frame centre, Wh of ISO 5349-1 at the handlebar), and gives
+per location a_w (m/s^2), VDV (m/s^1.75), MTVV (m/s^2) and the crest factor, the comfort
+reaction (ISO 2631-1 Annex C) where the value is a whole-body one (Wk: the saddle and the
+frame centre; not the handlebar, whose Wh value is hand-transmitted vibration, outside
+ISO 2631-1's scope: its Annex C bands do not rate it, and ISO 5349-1 has no comfort scale),
+and whether a tyre would lift off (the linear model outside its validity there).
 
 Varied and sampled names: ``speed`` (m/s), ``road`` (text: road names), ``duration`` (s) and
 every numeric vibration parameter (`velosim.vibration.params.NUMERIC_FIELDS`: tyre stiffness
@@ -26,13 +29,19 @@ from typing import Any
 import numpy as np
 
 from velosim.errors import ParameterError, VelosimError
-from velosim.sweep.kinds import axis_error, check_names, load_for, refusal
+from velosim.sweep.kinds import axis_error, check_names, load_for, recorded_warnings, refusal
 from velosim.sweep.spec import SweepSpec
+from velosim.vibration.ride import POINT_WEIGHTINGS
 
 OPTION_KEYS = {"vibration", "road", "speed", "duration", "db"}
 #: The locations evaluated (velosim.vibration.ride.COMFORT_POINTS) and the metrics per point.
 POINTS = ("seat_z", "frame_z", "handlebar_z")
 METRICS = ("a_w", "vdv", "mtvv", "crest_factor")
+#: The points with a comfort reaction: those weighted for whole-body vibration (ISO 2631-1).
+#: The handlebar's Wh value is hand-transmitted vibration (ISO 5349-1), outside ISO 2631-1's
+#: scope (whole-body vibration through the seat, the back and the feet): Annex C's bands say
+#: nothing of it, and ISO 5349-1 rates exposure (daily A(8)), not comfort.
+REACTION_POINTS = tuple(p for p in POINTS if POINT_WEIGHTINGS[p] != "Wh")
 
 
 @dataclass(frozen=True)
@@ -131,26 +140,30 @@ def evaluate(payload: ComfortPayload, values: dict[str, np.ndarray], spec: Sweep
 
     n = values["design"].size
     out: dict[str, Any] = {f"{m}_{p}": np.full(n, np.nan) for p in POINTS for m in METRICS}
-    out.update({f"reaction_{p}": [None] * n for p in POINTS})
+    out.update({f"reaction_{p}": [None] * n for p in REACTION_POINTS})
     out["lift_off"] = np.zeros(n, dtype=bool)
     out["refused"] = [None] * n
+    out["warnings"] = [[] for _ in range(n)]
     changes = [name for name in spec.names if name not in ("speed", "road", "duration")]
     for i in range(n):
         speed = float(values["speed"][i]) if "speed" in values else payload.speed
         duration = float(values["duration"][i]) if "duration" in values else payload.duration
         road = payload.roads[values["road"][i] if "road" in values else payload.road]
         try:
-            params = payload.params.replace(**{k: float(values[k][i]) for k in changes}) \
-                if changes else payload.params
+            with recorded_warnings() as texts:
+                params = payload.params.replace(**{k: float(values[k][i]) for k in changes}) \
+                    if changes else payload.params
             if not (math.isfinite(speed) and speed > 0):
                 raise ParameterError("speed", speed, "a positive speed in m/s")
             rc = ride_comfort(params, road, speed, duration)
         except VelosimError as exc:    # a value refused, a file it names missing, ...
             out["refused"][i] = refusal(spec, values["design"][i], exc)
             continue
+        out["warnings"][i] = texts
         for p in POINTS:
             for m in METRICS:
                 out[f"{m}_{p}"][i] = getattr(rc, m)[p]
+        for p in REACTION_POINTS:
             out[f"reaction_{p}"][i] = comfort_reaction(rc.a_w[p])
         out["lift_off"][i] = bool(rc.result.lift_off)
     return out

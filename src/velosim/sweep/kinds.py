@@ -10,19 +10,26 @@ A kind module (`velosim.sweep.stability`, `.comfort`, `.ride`) provides
 - ``evaluate(payload, values, spec) -> columns``: the results of a chunk of designs
   (``values``: `velosim.sweep.designs.design_values`), computed by the single-design path of
   the core (or its batched kernels) design by design; a design the validation refuses is
-  raised as `DesignRefused` in a grid, and given a ``refused`` reason when sampled.
+  raised as `DesignRefused` in a grid, and given a ``refused`` reason when sampled; the
+  validation's warnings of each design (``velosim.errors.VelosimWarning``: one-line texts) are
+  its ``warnings`` (a list, empty when none), recorded rather than shown, so that a sweep
+  says the same in this process and on any worker and stderr is not flooded per design.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import threading
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from velosim import __version__
-from velosim.errors import ParameterError, VelosimError
+from velosim.errors import ParameterError, VelosimError, VelosimWarning
 from velosim.sweep.designs import design_values
 from velosim.sweep.spec import Distribution, SweepSpec, digest
 
@@ -115,7 +122,10 @@ def evaluate_chunk(job: Job, start: int, stop: int):
     columns = {"design": values["design"]}
     columns.update({name: values[name] for name in job.spec.names})
     columns.update(results)
-    return pa.table({k: _arrow(v) for k, v in columns.items()})
+    texts = columns.pop("warnings")
+    table = {k: _arrow(v) for k, v in columns.items()}
+    table["warnings"] = pa.array(texts, type=pa.list_(pa.string()))
+    return pa.table(table)
 
 
 def _arrow(values):
@@ -131,6 +141,40 @@ def _arrow(values):
 
 
 # ----------------------------------------------------------------------- helpers for the kinds
+#: catch_warnings swaps process-wide state: one recorder at a time (a threaded worker may
+#: run several chunks at once; velosim's own clusters have single-threaded workers). A ride
+#: design holds it for its ride (which loads its bicycle); the compiled loops hold the GIL
+#: (no ``nogil``), so threads of one worker lose little by it.
+_RECORDING = threading.Lock()
+#: The other warnings passed on so far (category, text, file, line): each shown once per
+#: process, as Python's default filter would (the registry it uses for that is cleared every
+#: time ``catch_warnings`` changes the filters, that is for every design).
+_PASSED_ON: set[tuple] = set()
+
+
+@contextlib.contextmanager
+def recorded_warnings() -> Iterator[list[str]]:
+    """The texts of the ``VelosimWarning``s issued inside, recorded instead of shown (in the
+    list yielded, filled when the block ends, also when it raises); other warnings (a
+    ``VelosimNote``, a library's) are passed on, each shown once per process."""
+    texts: list[str] = []
+    with _RECORDING:
+        caught: list[warnings.WarningMessage] = []
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", VelosimWarning)
+                yield texts
+        finally:
+            for w in caught:
+                if issubclass(w.category, VelosimWarning):
+                    texts.append(str(w.message))
+                    continue
+                key = (w.category, str(w.message), w.filename, w.lineno)
+                if key not in _PASSED_ON:
+                    _PASSED_ON.add(key)
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 def check_names(spec: SweepSpec, known: set[str], what: str, numeric: set[str] | None = None
                 ) -> None:
     """Every varied and sampled name is known; sampled ones (and text values) numeric."""

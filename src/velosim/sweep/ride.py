@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from velosim.errors import ParameterError, VelosimError
-from velosim.sweep.kinds import axis_error, check_names, refusal
+from velosim.sweep.kinds import axis_error, check_names, recorded_warnings, refusal
 from velosim.sweep.spec import SweepSpec, read_toml
 from velosim.text.toml import loads as toml_loads
 
@@ -122,13 +122,15 @@ def prepare(spec: SweepSpec):
         raise ParameterError(exc.field, exc.value, exc.expected, source=exc.source) from None
     for axis in spec.axes:   # each value alone on the base scenario: refused before any run
         for value in axis.values:
-            try:
-                _design_scenario(payload, {axis.name: _scenario_value(value, axis.integer)})
+            try:    # its warnings are its designs' (their warnings column), not shown here
+                with recorded_warnings():
+                    _design_scenario(payload, {axis.name: _scenario_value(value, axis.integer)})
             except ParameterError as exc:
                 raise axis_error(spec, axis.name, exc) from None
     for dist in spec.distributions:
         try:
-            _design_scenario(payload, {dist.name: dist.a})
+            with recorded_warnings():
+                _design_scenario(payload, {dist.name: dist.a})
         except ParameterError as exc:
             if exc.field == dist.name and "scenario key" in exc.expected:
                 raise ParameterError(f"sample.{dist.law}.{dist.name}", dist.name,
@@ -148,14 +150,17 @@ def evaluate(payload: RidePayload, values: dict[str, np.ndarray], spec: SweepSpe
     out["surfaces"] = [None] * n
     out.update({f"a_w_seat_z.{s}": np.full(n, np.nan) for s in payload.surfaces})
     out["refused"] = [None] * n
+    out["warnings"] = [[] for _ in range(n)]
     for i in range(n):
         changes = {name: _scenario_value(values[name][i], name in integers)
                    for name in spec.names}
         try:
-            summary = ride_summary(ride(_design_scenario(payload, changes)))
+            with recorded_warnings() as texts:    # the ride loads the design's bicycle
+                summary = ride_summary(ride(_design_scenario(payload, changes)))
         except VelosimError as exc:    # a value refused, a file it names missing, ...
             out["refused"][i] = refusal(spec, values["design"][i], exc)
             continue
+        out["warnings"][i] = texts
         out["status"][i] = summary["status"]
         for k in SUMMARY_NUMBERS:
             out[k][i] = summary[k]

@@ -175,12 +175,14 @@ _SUMMARY_COLUMNS = {
 def summarize(out: str | Path) -> dict[str, Any]:
     """Counts and ranges of a sweep's results, read in batches (flat memory).
 
-    ``designs``, ``refused``; per summary column ``{min, max, count}`` over the finite values;
+    ``designs``, ``refused``, ``warned`` (designs with validation warnings: their texts are
+    in the ``warnings`` column); per summary column ``{min, max, count}`` over the finite values;
     stability: ``self_stable`` (designs with a stable range), ``stable_at_v_max`` (of them,
     still stable at the search limit: stable_max inf); comfort: ``lift_off``; ride:
     ``status`` counts.
     """
     import numpy as np
+    import pyarrow.compute as pc
     import pyarrow.dataset as ds
 
     manifest = read_manifest(out)
@@ -189,11 +191,16 @@ def summarize(out: str | Path) -> dict[str, Any]:
     extra = {"comfort": ["lift_off"], "ride": ["status"]}.get(kind, [])
     dataset = ds.dataset([str(f) for f in part_files(Path(out))], format="parquet")
     stats = {c: {"min": math.inf, "max": -math.inf, "count": 0} for c in wanted[:-1]}
-    rows = refused = self_stable = open_ended = lift_off = 0
+    if "warnings" in dataset.schema.names:
+        wanted.append("warnings")
+    rows = refused = warned = self_stable = open_ended = lift_off = 0
     status: dict[str, int] = {}
     for batch in dataset.to_batches(columns=wanted + extra, batch_size=65536):
         rows += batch.num_rows
         refused += batch.num_rows - batch.column("refused").null_count
+        if "warnings" in batch.schema.names:
+            warned += int(pc.sum(pc.greater(pc.list_value_length(batch.column("warnings")), 0)
+                                 ).as_py() or 0)
         for c in stats:
             v = batch.column(c).to_numpy(zero_copy_only=False).astype(float)
             v = v[np.isfinite(v)]
@@ -217,7 +224,7 @@ def summarize(out: str | Path) -> dict[str, Any]:
         if c["count"] == 0:
             c["min"] = c["max"] = math.nan
     summary: dict[str, Any] = {"kind": kind, "designs": rows, "expected": manifest["n_designs"],
-                               "refused": refused, "columns": stats}
+                               "refused": refused, "warned": warned, "columns": stats}
     if kind == "stability":
         summary["self_stable"] = self_stable
         summary["stable_at_v_max"] = open_ended

@@ -7,8 +7,10 @@ SI units, ``lam`` in rad); the base design is ``bicycle``. ``[stability]`` setti
 too, columns ``eigenvalues_re`` and ``eigenvalues_im``, speed-major lists of 4 per speed in
 mode order caster, capsize, weave, weave).
 
-Every design is built through `velosim.params.Bicycle` (its validation), then all the valid
-designs of a chunk go through the batched kernels at once
+A chunk's designs are validated all at once by `velosim.params.table_validation.validate_table`
+(the checks, severities and messages of constructing `velosim.params.Bicycle` for each, on
+NumPy arrays: microseconds per design where the constructor takes ~60), then all the valid
+ones go through the batched kernels at once
 (`velosim.stability.critical.design_critical_speeds`, `design_eigenvalues`).
 """
 
@@ -20,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from velosim.errors import ParameterError
-from velosim.params import BENCHMARK_FIELDS, Bicycle, load_bicycle
+from velosim.params import BENCHMARK_FIELDS, load_bicycle
+from velosim.params.table_validation import validate_table
 from velosim.stability.critical import RESULTS, design_critical_speeds
 from velosim.stability.eigen import design_eigenvalues
 from velosim.sweep.kinds import (
@@ -34,6 +37,8 @@ from velosim.sweep.spec import SweepSpec, parse_axis
 
 OPTION_KEYS = {"v_max", "grade", "speeds"}
 MAX_SPEEDS = 1000
+#: Axis values validated at once when a spec is prepared (bounded memory for long axes).
+_BLOCK = 65536
 
 
 def _options(spec: SweepSpec) -> dict[str, Any]:
@@ -75,11 +80,11 @@ def prepare(spec: SweepSpec):
     known = set(BENCHMARK_FIELDS)
     check_names(spec, known, "benchmark parameter")
     for axis in spec.axes:     # each value alone on the base design: refused before any run
-        for value in axis.values:
-            try:
-                bike.replace(**{axis.name: value})
-            except ParameterError as exc:
-                raise axis_error(spec, axis.name, exc) from None
+        for start in range(0, len(axis.values), _BLOCK):
+            block = np.array(axis.values[start:start + _BLOCK], dtype=float)
+            errors = validate_table({**base, axis.name: block}).errors
+            if errors:
+                raise axis_error(spec, axis.name, next(iter(errors.values())))
     payload = {"base": base, **opts}
     identity = {"base": base, "v_max": opts["v_max"], "grade": opts["grade"],
                 "speeds": None if opts["speeds"] is None else opts["speeds"].tolist()}
@@ -91,14 +96,11 @@ def evaluate(payload: dict, values: dict[str, np.ndarray], spec: SweepSpec) -> d
     table = {k: np.full(n, v) for k, v in payload["base"].items()}
     for name in spec.names:
         table[name] = np.asarray(values[name], dtype=float)
+    checked = validate_table(table)
     refused: list[str | None] = [None] * n
-    ok = np.ones(n, dtype=bool)
-    for i in range(n):
-        try:
-            Bicycle(**{k: table[k][i] for k in BENCHMARK_FIELDS})
-        except ParameterError as exc:
-            refused[i] = refusal(spec, values["design"][i], exc)
-            ok[i] = False
+    for i, exc in checked.errors.items():      # the first refused design of a grid raises
+        refused[i] = refusal(spec, values["design"][i], exc)
+    ok = checked.valid
     valid = {k: v[ok] for k, v in table.items()}
     found = design_critical_speeds(valid, payload["grade"], payload["v_max"])
     out: dict[str, Any] = {}
@@ -116,4 +118,5 @@ def evaluate(payload: dict, values: dict[str, np.ndarray], spec: SweepSpec) -> d
         out["eigenvalues_re"] = [nan_row if z is None else z.real for z in pairs]
         out["eigenvalues_im"] = [nan_row if z is None else z.imag for z in pairs]
     out["refused"] = refused
+    out["warnings"] = [checked.warnings.get(i, []) for i in range(n)]
     return out
