@@ -17,7 +17,8 @@ from typing import Any
 
 from velosim.errors import ParameterError
 from velosim.sweep.dataset import (
-    open_output,
+    check_output,
+    create_output,
     part_files,
     read_manifest,
     read_results,
@@ -70,15 +71,16 @@ def sweep(spec: SweepSpec | dict | str | Path, out: str | Path, *, workers: int 
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int)
                                    or chunk_size < 1):
         raise ParameterError("chunk_size", chunk_size, "an integer number of designs >= 1")
+    if workers is not None and workers < 0:
+        raise ParameterError("workers", workers, "a number of worker processes >= 0")
     job = prepare(spec)
     out = Path(out)
-    size, done = open_output(out, job, chunk_size or chunk_size_for(spec.kind, spec.n_designs))
+    size, n_chunks, done = check_output(out, job, chunk_size or chunk_size_for(
+        spec.kind, spec.n_designs))
     every = chunks(spec.n_designs, size)
     todo = [c for c in every if c[0] not in done]
     resumed = spec.n_designs - sum(stop - start for _, start, stop in todo)
     finished = [resumed]
-    if progress is not None:
-        progress(resumed, spec.n_designs)
 
     def write(index: int, start: int, stop: int, table) -> None:
         write_chunk(out, index, table, job)
@@ -86,16 +88,28 @@ def sweep(spec: SweepSpec | dict | str | Path, out: str | Path, *, workers: int 
         if progress is not None:
             progress(finished[0], spec.n_designs)
 
-    if todo and workers == 0:    # in this process, one chunk after another
+    def begin() -> None:
+        """--out made the sweep's directory: only once the sweep can run (nothing is written
+        for a cluster that cannot be reached)."""
+        create_output(out, job, size, n_chunks)
+        if progress is not None:
+            progress(resumed, spec.n_designs)
+
+    if not todo:
+        begin()
+    elif workers == 0:    # in this process, one chunk after another
+        begin()
         for index, start, stop in todo:
             table = evaluate_chunk(job, start, stop)
             if isinstance(table, DesignRefused):
                 raise table.as_error(spec.source)
             write(index, start, stop, table)
-    elif todo:
-        from velosim.sweep.execute import run_on_dask
+    else:
+        from velosim.sweep.execute import dask_client, run_on_dask
 
-        run_on_dask(job, todo, write, workers=workers, scheduler=scheduler, client=client)
+        with dask_client(workers=workers, scheduler=scheduler, client=client) as active:
+            begin()
+            run_on_dask(active, job, todo, write)
     return SweepReport(out, spec.kind, spec.n_designs, len(every), resumed,
                        finished[0] - resumed, time.perf_counter() - t0, job.digest)
 
@@ -161,12 +175,14 @@ _SUMMARY_COLUMNS = {
 def summarize(out: str | Path) -> dict[str, Any]:
     """Counts and ranges of a sweep's results, read in batches (flat memory).
 
-    ``designs``, ``refused``; per summary column ``{min, max, count}`` over the finite values;
+    ``designs``, ``refused``, ``warned`` (designs with validation warnings: their texts are
+    in the ``warnings`` column); per summary column ``{min, max, count}`` over the finite values;
     stability: ``self_stable`` (designs with a stable range), ``stable_at_v_max`` (of them,
     still stable at the search limit: stable_max inf); comfort: ``lift_off``; ride:
     ``status`` counts.
     """
     import numpy as np
+    import pyarrow.compute as pc
     import pyarrow.dataset as ds
 
     manifest = read_manifest(out)
@@ -175,11 +191,16 @@ def summarize(out: str | Path) -> dict[str, Any]:
     extra = {"comfort": ["lift_off"], "ride": ["status"]}.get(kind, [])
     dataset = ds.dataset([str(f) for f in part_files(Path(out))], format="parquet")
     stats = {c: {"min": math.inf, "max": -math.inf, "count": 0} for c in wanted[:-1]}
-    rows = refused = self_stable = open_ended = lift_off = 0
+    if "warnings" in dataset.schema.names:
+        wanted.append("warnings")
+    rows = refused = warned = self_stable = open_ended = lift_off = 0
     status: dict[str, int] = {}
     for batch in dataset.to_batches(columns=wanted + extra, batch_size=65536):
         rows += batch.num_rows
         refused += batch.num_rows - batch.column("refused").null_count
+        if "warnings" in batch.schema.names:
+            warned += int(pc.sum(pc.greater(pc.list_value_length(batch.column("warnings")), 0)
+                                 ).as_py() or 0)
         for c in stats:
             v = batch.column(c).to_numpy(zero_copy_only=False).astype(float)
             v = v[np.isfinite(v)]
@@ -203,7 +224,7 @@ def summarize(out: str | Path) -> dict[str, Any]:
         if c["count"] == 0:
             c["min"] = c["max"] = math.nan
     summary: dict[str, Any] = {"kind": kind, "designs": rows, "expected": manifest["n_designs"],
-                               "refused": refused, "columns": stats}
+                               "refused": refused, "warned": warned, "columns": stats}
     if kind == "stability":
         summary["self_stable"] = self_stable
         summary["stable_at_v_max"] = open_ended
