@@ -201,8 +201,9 @@ def derive() -> dict[str, object]:
 
     return {
         "symbols": sym, "q": q, "u": u, "angles_q": angles_q, "yaw": yaw,
-        "frames": {"N": N, "A": A, "B0": B0, "C": C, "E": E, "F": F, "R": R},
-        "points": {"PR": PR, "Ro": Ro, "PF": PF, "Fo": Fo},
+        "frames": {"N": N, "A": A, "B0": B0, "C": C, "D": D, "E": E, "F": F, "R": R},
+        "points": {"PR": PR, "Ro": Ro, "Bo": Bo, "S0": S0, "Ho": Ho, "Fo": Fo, "PF": PF},
+        "bodies": bodies,
         "kane": kane, "contact": [f, *grad], "row_normal": v_pf.dot(A.z),
         "rows": [row_h.diff(ui) for ui in u] + [row_l.diff(ui) for ui in u[:5]],
         "row_lateral_spin": row_l.diff(u6),
@@ -233,6 +234,131 @@ def _to_runtime(expr, rt):
     if left:  # pragma: no cover - guards the derivation
         raise RuntimeError(f"runtime angle left outside sin/cos: {left}")
     return expr
+
+
+def _materialise(defs: list, rt: dict, name: str, vec, frame):
+    """``vec`` in ``frame``'s axes with each component that is not a single term replaced by
+    a new symbol ``{name}_x`` (``_y``, ``_z``) whose runtime definition is appended to
+    ``defs``: later vectors are built on these names, not on their expansions."""
+    out = 0 * frame.x
+    for axis, label in zip((frame.x, frame.y, frame.z), "xyz", strict=True):
+        c = _to_runtime(sp.sympify(vec.dot(axis)), rt)
+        if sp.count_ops(c) < 12:
+            c = sp.expand(c)
+        if c == 0:
+            continue
+        coeff, rest = c.as_coeff_Mul()
+        if c.is_Symbol or c.is_Number or (rest.is_Symbol and coeff.is_Number):
+            out += c * axis
+        else:
+            symbol = sp.Symbol(f"{name}_{label}", real=True)
+            defs.append((symbol, c))
+            out += symbol * axis
+    return out
+
+
+@lru_cache(maxsize=1)
+def recursive_terms() -> dict[str, list]:
+    """Kane's forcing and the constraints' velocity-product terms by recursive kinematics.
+
+    The same model as :func:`derive` (its frames, points, bodies and loads), the same
+    generalised forces, written the way they are cheapest to evaluate: the generalised inertia
+    forces' velocity-product part F*_r = sum over the bodies of v_r . (-m a) + w_r . (-(I al +
+    w x I w)) (Kane & Levinson 1985, ch. 5), with the velocity-product parts of the angular
+    accelerations (al_child = al_parent + w_parent x (u_rel axis)) and of the points'
+    accelerations (a_P = a_O + al x r_OP + w x (w x r_OP), r_OP fixed in the body) passed down
+    the chain yaw, roll, pitch, steer, spin from the rear contact, each vector named (its
+    components in its body's axes) instead of expanded. Gravity joins the inertia force,
+    m (g_n A.z - a). The front wheel's material contact point: a = a_Fo + al_F x r + w_F x r'
+    with r = rF d, d = (A.z - n E.y)/sqrt(1 - n^2), n = A.z . E.y, A.z fixed in N and
+    E.y' = w_E x E.y; its components along the heading, across it and along A.z are the
+    velocity-product terms c of the three contact rows (A.z: the normal row is the gradient
+    of f, so this is the Hessian form of :func:`derive`'s c_normal).
+
+    Returns ``{"defs": [(symbol, runtime expression), ...] in order of definition, "forcing":
+    [6], "bias": [c_heading, c_lateral, c_normal]}``; tests/test_nonlinear/test_derivation.py
+    checks them against KanesMethod's forcing and :func:`derive`'s bias.
+    """
+    d = derive()
+    rt = _runtime_symbols(d)
+    fr, pt, sym = d["frames"], d["points"], d["symbols"]
+    A, B0, C, D, E = (fr[n] for n in ("A", "B0", "C", "D", "E"))
+    u1, u2, u3, u4, u5, u6 = d["u"]
+    rR, rF, g_n = sym["rR"], sym["rF"], sym["g_n"]
+    defs: list = []
+
+    def named(name, vec, frame):
+        return _materialise(defs, rt, name, vec, frame)
+
+    def express(vec, frame):
+        return vec.express(frame) if vec != 0 else 0 * frame.x
+
+    # angular velocities (each in its frame's axes) and their velocity-product derivatives
+    w_B0 = named("w_B0", u4 * A.z + u1 * A.x, B0)
+    w_C = named("w_C", w_B0 + u5 * B0.y, C)
+    w_E = named("w_E", w_C + u2 * D.z, E)
+    w_F = w_E + u6 * E.y
+    spin_rel = -u3 / rR - u5                 # the rear wheel relative to the rear frame
+    w_R = w_C + spin_rel * C.y
+    al_B0 = named("al_B0", (u4 * A.z).cross(u1 * A.x), B0)
+    al_C = named("al_C", al_B0 + w_B0.cross(u5 * B0.y), C)
+    al_E = named("al_E", al_C + w_C.cross(u2 * D.z), E)
+    al_F = named("al_F", al_E + w_E.cross(u6 * E.y), E)
+    al_R = named("al_R", al_C + w_C.cross(spin_rel * C.y), C)
+
+    def carried(name, a_from, al, w, r, frame):
+        """a_P = a_O + al x r + w x (w x r) for r = P - O fixed in the frame of w."""
+        r, al, w = r.express(frame), express(al, frame), express(w, frame)
+        return named(name, express(a_from, frame) + al.cross(r) + w.cross(w.cross(r)), frame)
+
+    PR, Ro, Bo, S0, Ho, Fo = (pt[n] for n in ("PR", "Ro", "Bo", "S0", "Ho", "Fo"))
+    a_PR = u3 * u4 * A.y                     # d/dt (v A.x) at v' = 0
+    a_Ro = carried("a_Ro", a_PR, al_B0, w_B0, Ro.pos_from(PR), B0)
+    a_Bo = carried("a_Bo", a_Ro, al_C, w_C, Bo.pos_from(Ro), C)
+    a_S0 = carried("a_S0", a_Ro, al_C, w_C, S0.pos_from(Ro), C)
+    a_Ho = carried("a_Ho", a_S0, al_E, w_E, Ho.pos_from(S0), E)
+    a_Fo = carried("a_Fo", a_S0, al_E, w_E, Fo.pos_from(S0), E)
+
+    # the front wheel's contact point
+    z_E = named("z_E", A.z, E)
+    n = z_E.dot(E.y)
+    root = sp.Symbol("root_E", real=True)
+    defs.append((root, sp.sqrt(1 - _to_runtime(n, rt) ** 2)))
+    d_E = named("d_E", (z_E - n * E.y) / root, E)
+    ey_rate = w_E.cross(E.y)
+    n_rate = sp.Symbol("n_rate", real=True)
+    defs.append((n_rate, _to_runtime(z_E.dot(ey_rate), rt)))
+    d_rate = named("d_rate", (-n_rate * E.y - n * ey_rate) / root + d_E * (n * n_rate / root**2),
+                   E)
+    a_PF = named("a_PF", a_Fo + al_F.cross(rF * d_E) + w_F.cross(rF * d_rate), E)
+    heading = E.y.cross(A.z)
+    bias = [_to_runtime(a_PF.dot(axis), rt) for axis in (heading, A.z.cross(heading), A.z)]
+
+    # generalised forces: gravity and inertia through each body's partial velocities
+    z_C = named("z_C", A.z, C)
+    motion = {"rear_wheel": (a_Ro, C, w_R, al_R, C), "rear_frame": (a_Bo, C, w_C, al_C, C),
+              "front_frame": (a_Ho, E, w_E, al_E, E), "front_wheel": (a_Fo, E, w_F, al_F, E)}
+    forcing = [sp.Integer(0)] * 6
+    N = fr["N"]
+    for body in d["bodies"]:
+        a, axes, w, al, w_axes = motion[body.name]
+        tag = "".join(word[0] for word in body.name.split("_"))     # rw, rf, ff, fw
+        z = z_C if axes == C else z_E
+        force = named(f"G_{tag}", body.mass * (g_n * z - express(a, axes)), axes)
+        inertia = body.central_inertia
+        w, al = express(w, w_axes), express(al, w_axes)
+        torque = named(f"H_{tag}", -((inertia & al) + w.cross(inertia & w)), w_axes)
+        vel, omega = body.masscenter.vel(N), body.frame.ang_vel_in(N)
+        for r, ur in enumerate(d["u"]):
+            v_r = me.partial_velocity([vel], [ur], N)[0][0]
+            w_r = me.partial_velocity([omega], [ur], N)[0][0]
+            forcing[r] += _to_runtime(express(v_r, axes).dot(force)
+                                      + express(w_r, w_axes).dot(torque), rt)
+    # the other loads (torques, the longitudinal force): Kane's forcing at rest without gravity
+    rest = {ui: 0 for ui in d["u"]}
+    loads = [_to_runtime(me.msubs(e, rest).subs(g_n, 0), rt) for e in d["forcing"]]
+    forcing = [f + load for f, load in zip(forcing, loads, strict=True)]
+    return {"defs": defs, "forcing": forcing, "bias": bias}
 
 
 class _Printer(PythonCodePrinter):
@@ -325,32 +451,26 @@ def _function_outputs(d: dict, rt: dict) -> dict[str, list]:
     return out
 
 
-def _reduced_system_source(printer) -> list[str]:
+def _reduced_lines(printer, mass: str, force: str, zero=frozenset()) -> tuple[list, list]:
     """Kane's reduced equations T^T M T u_i' = T^T (F - M [0; b]) in unrolled scalar code.
 
     T = [I; A] with the embedding's rows (a4*: yaw rate, a5*: pitch rate, a53 = 0,
     a6*: front spin); three stages (P = M T, then T^T P, and the right-hand side) so that no
-    product is formed twice.
+    product is formed twice. ``mass`` and ``force`` name the entries ("m{i}{j}", "f{i}"),
+    ``zero`` the mass entries (i, j) known to vanish. Returns (lines, output names).
     """
     m = [[None] * 6 for _ in range(6)]
     for i in range(6):
         for j in range(i, 6):
-            m[i][j] = m[j][i] = sp.Symbol(f"m{i}{j}")
-    f = [sp.Symbol(f"f{i}") for i in range(6)]
+            m[i][j] = m[j][i] = (sp.Integer(0) if (i, j) in zero
+                                 else sp.Symbol(mass.format(i=i, j=j)))
+    f = [sp.Symbol(force.format(i=i)) for i in range(6)]
     a = {(d, j): sp.Symbol(f"a{d + 1}{j + 1}") for d in (3, 4, 5) for j in range(3)}
     a[(4, 2)] = sp.Integer(0)     # the pitch rate does not depend on the speed
     t = [[sp.Integer(1 if i == j else 0) for j in range(3)] for i in range(3)]
     t += [[a[(d, j)] for j in range(3)] for d in (3, 4, 5)]
     b = [0, 0, 0, sp.Symbol("b4"), sp.Symbol("b5"), sp.Symbol("b6")]
-    args = ([str(m[i][j]) for i in range(6) for j in range(i, 6)] + [str(x) for x in f]
-            + [str(a[key]) for key in sorted(a) if key != (4, 2)] + ["b4", "b5", "b6"])
-    lines = ["@njit(**_JIT)",
-             f"def reduced_system({', '.join(args)}):",
-             '    """' + _reduced_system_source.__doc__.strip().replace("\n    ", "\n    "),
-             "",
-             "    Returns (r00, r01, r02, r11, r12, r22, y0, y1, y2): the reduced mass",
-             "    matrix' upper triangle and right-hand side.",
-             '    """']
+    lines = []
     pmat = [[sp.Symbol(f"p{i}{j}") for j in range(3)] for i in range(6)]
     r_exprs = {(i, j): sum(t[q][i] * pmat[q][j] for q in range(6))
                for i in range(3) for j in range(i, 3)}
@@ -372,8 +492,82 @@ def _reduced_system_source(printer) -> list[str]:
         expr = sum(t[q][j] * g[q] for q in range(6))
         lines.append(f"    y{j} = {printer.doprint(expr)}")
         outs.append(f"y{j}")
-    lines.append(f"    return ({', '.join(outs)},)\n\n")
-    return lines
+    return lines, outs
+
+
+def _reduced_system_source(printer) -> list[str]:
+    """``reduced_system``: :func:`_reduced_lines` on its 38 arguments."""
+    args = ([f"m{i}{j}" for i in range(6) for j in range(i, 6)] + [f"f{i}" for i in range(6)]
+            + ["a41", "a42", "a43", "a51", "a52", "a61", "a62", "a63", "b4", "b5", "b6"])
+    body, outs = _reduced_lines(printer, "m{i}{j}", "f{i}")
+    doc = _reduced_lines.__doc__.split("``mass``")[0].strip()
+    return ["@njit(**_JIT)",
+            f"def reduced_system({', '.join(args)}):",
+            f'    """{doc}',
+            "",
+            "    Returns (r00, r01, r02, r11, r12, r22, y0, y1, y2): the reduced mass",
+            "    matrix' upper triangle and right-hand side.",
+            '    """',
+            *body,
+            f"    return ({', '.join(outs)},)\n\n"]
+
+
+#: The embedding u_d = A u_i from the gradient of f (normal row) and the contact rows: in the
+#: order normal, lateral, heading the rows are triangular in the dependent speeds (pitch rate;
+#: yaw rate; front spin), so A is three reciprocals and products, no matrix solve.
+_EMBEDDING = """\
+    # the embedding u_d = A u_i: the normal row gives the pitch rate, the lateral row the yaw
+    # rate, the heading row the front spin (triangular: three reciprocals, no solve)
+    inv_n = 1.0/f_pitch
+    a51 = -f_roll*inv_n
+    a52 = -f_steer*inv_n
+    inv_l = -1.0/Bl_yaw_rate
+    a41 = (Bl_roll_rate + Bl_pitch_rate*a51)*inv_l
+    a42 = (Bl_steer_rate + Bl_pitch_rate*a52)*inv_l
+    a43 = Bl_speed*inv_l
+    inv_h = -1.0/Bh_front_spin
+    a61 = (Bh_roll_rate + Bh_yaw_rate*a41 + Bh_pitch_rate*a51)*inv_h
+    a62 = (Bh_steer_rate + Bh_yaw_rate*a42 + Bh_pitch_rate*a52)*inv_h
+    a63 = (Bh_speed + Bh_yaw_rate*a43)*inv_h""".splitlines()
+
+_DEPENDENT_SPEEDS = """\
+    yaw_rate = a41*roll_rate + a42*steer_rate + a43*speed
+    pitch_rate = a51*roll_rate + a52*steer_rate
+    front_spin = a61*roll_rate + a62*steer_rate + a63*speed""".splitlines()
+
+#: The constraints' accelerations u_d' = A u_i' + b, triangular like the speeds.
+_BIAS = """\
+    # the constraints' accelerations u_d' = A u_i' + b (B u' + c = 0), triangular likewise
+    b5 = -c_normal*inv_n
+    b4 = (c_lateral + Bl_pitch_rate*b5)*inv_l
+    b6 = (c_heading + Bh_yaw_rate*b4 + Bh_pitch_rate*b5)*inv_h""".splitlines()
+
+_EMBEDDING_OUTPUTS = ["a41", "a42", "a43", "a51", "a52", "a61", "a62", "a63"]
+
+_COMPOSED = {
+    # name: (argument names, parts, doc, outputs); a part is a function of _FUNCTIONS (the
+    # indices of its outputs used) or a block of lines of its own
+    "embedding": (
+        [f"{t}_{a}" for a in ANGLES for t in ("s", "c")],
+        [("contact_height", (1, 2, 3)), ("contact_rows", None), _EMBEDDING],
+        "The embedding of the velocity constraints, u_d = A u_i: yaw rate\n"
+        "    u4 = a41 u1 + a42 u2 + a43 u3, pitch rate u5 = a51 u1 + a52 u2, front spin\n"
+        "    u6 = a61 u1 + a62 u2 + a63 u3 (u1, u2, u3: roll rate, steer rate, speed).",
+        _EMBEDDING_OUTPUTS),
+    "constrained_equations": (
+        [f"{t}_{a}" for a in ANGLES for t in ("s", "c")] + list(SPEEDS[:3]) + list(INPUTS),
+        [("contact_height", (1, 2, 3)), ("contact_rows", None), _EMBEDDING, _DEPENDENT_SPEEDS,
+         ("mass", None), ("recursive", None), _BIAS, "reduced"],
+        "The constrained equations at one state in one pass (the per-step kernel): the\n"
+        "    embedding (as ``embedding``), the dependent speeds, Kane's mass matrix (as\n"
+        "    ``dynamics_terms``), the forcing and the constraints' velocity-product terms by\n"
+        "    recursive kinematics (the script's ``recursive_terms``: the same values as\n"
+        "    ``dynamics_terms``' in fewer operations), the constraints' accelerations\n"
+        "    u_d' = A u_i' + b and the reduced equations (as ``reduced_system``): R u_i' = y,\n"
+        "    R = T^T M T (upper triangle), y = T^T (F - M [0; b]).",
+        ["r00", "r01", "r02", "r11", "r12", "r22", "y0", "y1", "y2", "yaw_rate", "pitch_rate",
+         "front_spin", *_EMBEDDING_OUTPUTS, "b4", "b5", "b6"]),
+}
 
 
 def generate_source() -> str:
@@ -383,7 +577,10 @@ def generate_source() -> str:
     outputs = _function_outputs(d, rt)
     params = [d["symbols"][n] for n in PARAMETER_NAMES]
     param_set = set(params)
-    every = [e for name in _FUNCTIONS for e in outputs[name]]
+    fast = recursive_terms()
+    named = [e for _, e in fast["defs"]]
+    every = ([e for name in _FUNCTIONS for e in outputs[name]] + named + fast["forcing"]
+             + fast["bias"])
     names = sp.numbered_symbols("x")
     replacements, reduced = sp.cse(every, symbols=names, optimizations="basic")
     # hoist parameter-only intermediates into constants(b)
@@ -415,13 +612,39 @@ def generate_source() -> str:
         lines.append(f"    k[{n_par + i}] = k{i}")
     lines.append("    return k\n\n")
     # runtime functions: each emits the closure of intermediates it needs
-    deps = {s: e.free_symbols for s, e in runtime}
-    order = [s for s, _ in runtime]
-    expr_of = dict(runtime)
-    k = 0
-    for name, (args, outs, doc) in _FUNCTIONS.items():
-        exprs = reduced[k:k + len(outs)]
+    exprs_of, k = {}, 0
+    for name, (_, outs, _) in _FUNCTIONS.items():
+        exprs_of[name] = list(zip(outs, reduced[k:k + len(outs)], strict=True))
         k += len(outs)
+    # the named vectors of recursive_terms are intermediates too, defined by their reduced
+    # expressions; then the forcing and bias they give
+    runtime += [(symbol, e) for (symbol, _), e in zip(fast["defs"], reduced[k:], strict=False)]
+    k += len(fast["defs"])
+    exprs_of["recursive"] = list(zip([f"F{i}" for i in range(6)]
+                                     + ["c_heading", "c_lateral", "c_normal"], reduced[k:],
+                                     strict=True))
+    deps = {s: e.free_symbols for s, e in runtime}
+    expr_of = dict(runtime)
+    # definition order: every intermediate after those it uses (depth first, in the order of
+    # the common subexpressions, then of the named vectors)
+    position = {s: i for i, (s, _) in enumerate(runtime)}
+    order, seen = [], set()
+    for root in (s for s, _ in runtime):
+        stack = [(root, False)]
+        while stack:
+            node, ready = stack.pop()
+            if ready:
+                order.append(node)
+                continue
+            if node in seen:
+                continue
+            seen.add(node)
+            stack.append((node, True))
+            later = sorted((x for x in deps[node] if x in deps and x not in seen),
+                           key=lambda x: position[x], reverse=True)
+            stack.extend((x, False) for x in later)
+
+    def closure(exprs):
         need = set()
         stack = [sym for e in exprs for sym in e.free_symbols if sym in deps]
         while stack:
@@ -430,14 +653,21 @@ def generate_source() -> str:
                 continue
             need.add(s)
             stack.extend(x for x in deps[s] if x in deps)
-        used_k = sorted({x for e in [*exprs, *(expr_of[s] for s in need)]
-                         for x in e.free_symbols if x.name.startswith("k")
-                         and x.name[1:].isdigit()}, key=lambda x: int(x.name[1:]))
-        used_p = [p for p in params if any(p in e.free_symbols for e in
-                                           [*exprs, *(expr_of[s] for s in need)])]
-        free = {x.name for e in [*exprs, *(expr_of[s] for s in need)] for x in e.free_symbols}
-        unknown = free - set(args) - {p.name for p in params} - {x.name for x in used_k} \
-            - {s.name for s in need}
+        return need
+
+    def emit(name, args, doc, outs, parts, defined=()):
+        """One function: its parameter and constant loads, then each part: the intermediates
+        of a group of outputs not yet computed and the outputs, or lines of its own."""
+        groups = [p for p in parts if isinstance(p, list) and p and isinstance(p[0], tuple)]
+        every = [e for g in groups for _, e in g]
+        need = closure(every)
+        exprs = [*every, *(expr_of[s] for s in need)]
+        free = {x for e in exprs for x in e.free_symbols}
+        used_k = sorted((x for x in free if x.name.startswith("k") and x.name[1:].isdigit()),
+                        key=lambda x: int(x.name[1:]))
+        used_p = [p for p in params if p in free]
+        unknown = {x.name for x in free} - set(args) - {p.name for p in params} \
+            - {x.name for x in used_k} - {s.name for s in need} - set(defined)
         if unknown:  # pragma: no cover - guards the derivation
             raise RuntimeError(f"{name} uses {sorted(unknown)}, not among its arguments")
         lines.append("@njit(**_JIT)")
@@ -450,13 +680,44 @@ def generate_source() -> str:
             lines.append(f"    {p.name} = k[{PARAMETER_NAMES.index(p.name)}]")
         for x in used_k:
             lines.append(f"    {x.name} = k[{int(x.name[1:]) + len(PARAMETER_NAMES)}]")
-        for s in order:
-            if s in need:
-                lines.append(f"    {s.name} = {printer.doprint(expr_of[s])}")
-        for o, e in zip(outs, exprs, strict=True):
-            lines.append(f"    {o} = {printer.doprint(e)}")
+        done = set()
+        for part in parts:
+            if any(part is g for g in groups):
+                need = closure([e for _, e in part]) - done
+                done |= need
+                for s in order:
+                    if s in need:
+                        lines.append(f"    {s.name} = {printer.doprint(expr_of[s])}")
+                for o, e in part:
+                    lines.append(f"    {o} = {printer.doprint(e)}")
+            else:
+                lines.extend(part)
         lines.append(f"    return ({', '.join(outs)},)\n\n")
+
+    for name, (args, outs, doc) in _FUNCTIONS.items():
+        emit(name, args, doc, outs, [exprs_of[name]])
     lines.extend(_reduced_system_source(printer))
+    # the composed functions; the mass matrix' vanishing entries drop out of the reduction
+    mass = exprs_of["dynamics_terms"][:21]
+    zero = {(i, j) for (i, j), (_, e) in zip(((i, j) for i in range(6) for j in range(i, 6)),
+                                             mass, strict=True) if e == 0}
+    reduction, _ = _reduced_lines(printer, "M{i}{j}", "F{i}", zero)
+    for name, (args, parts, doc, outs) in _COMPOSED.items():
+        groups = []
+        for part in parts:
+            if part == "reduced":
+                groups.append(reduction)
+            elif isinstance(part, tuple):
+                fn, which = part
+                if fn == "mass":    # Kane's mass matrix; its vanishing entries are not needed
+                    chosen = [(o, e) for o, e in exprs_of["dynamics_terms"][:21] if e != 0]
+                else:
+                    chosen = (exprs_of[fn] if which is None
+                              else [exprs_of[fn][i] for i in which])
+                groups.append(chosen)
+            else:
+                groups.append(part)
+        emit(name, args, doc, outs, groups, defined=("yaw_rate", "pitch_rate", "front_spin"))
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -43,11 +43,11 @@ import numpy as np
 from numba import njit
 
 from velosim.nonlinear.equations import (
+    constrained_equations,
     contact_height,
     contact_rows,
-    dynamics_terms,
+    embedding,
     energy,
-    reduced_system,
 )
 from velosim.stability import dynamics as sd
 
@@ -86,61 +86,44 @@ RUN_DIVERGED = 3
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def solve_pitch(s_roll, c_roll, s_steer, c_steer, pitch, k):
+def newton_pitch(s_roll, c_roll, s_steer, c_steer, pitch, k):
     """The pitch on the contact constraint by Newton's method from the guess ``pitch``.
 
-    Returns ``(pitch, s_pitch, c_pitch, f, f_roll, f_pitch, f_steer, converged)``: the
-    solution, its sine and cosine, the residual f (m) and the gradient of f at the solution
-    (the normal row of the velocity constraints). ``converged`` is False if Newton's steps have
-    not fallen below :data:`NEWTON_STEP_TOL` in :data:`NEWTON_MAX_ITER` iterations.
+    Returns ``(pitch, converged)``; ``converged`` is False if Newton's steps have not fallen
+    below :data:`NEWTON_STEP_TOL` in :data:`NEWTON_MAX_ITER` iterations. From the last
+    step's (integrated) pitch, about 1e-13 rad off, one iteration converges.
     """
-    converged = False
     for _ in range(NEWTON_MAX_ITER):
-        sp, cp = np.sin(pitch), np.cos(pitch)
-        f, f_r, f_p, f_s = contact_height(s_roll, c_roll, sp, cp, s_steer, c_steer, k)
+        f, _, f_p, _ = contact_height(s_roll, c_roll, np.sin(pitch), np.cos(pitch), s_steer,
+                                      c_steer, k)
         step = f / f_p
         pitch = pitch - step
         if abs(step) < NEWTON_STEP_TOL:
-            converged = True
-            break
+            return pitch, True
+    return pitch, False
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def solve_pitch(s_roll, c_roll, s_steer, c_steer, pitch, k):
+    """:func:`newton_pitch` and the constraint at the solution.
+
+    Returns ``(pitch, s_pitch, c_pitch, f, f_roll, f_pitch, f_steer, converged)``: the
+    solution, its sine and cosine, the residual f (m) and the gradient of f at the solution
+    (the normal row of the velocity constraints).
+    """
+    pitch, converged = newton_pitch(s_roll, c_roll, s_steer, c_steer, pitch, k)
     sp, cp = np.sin(pitch), np.cos(pitch)
     f, f_r, f_p, f_s = contact_height(s_roll, c_roll, sp, cp, s_steer, c_steer, k)
     return pitch, sp, cp, f, f_r, f_p, f_s, converged
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _embedding(s_roll, c_roll, sp, cp, s_steer, c_steer, f_r, f_p, f_s, k):
-    """Rows of the velocity constraints and the embedding u_d = A u_i (module doc, step 2).
-
-    Returns ``(a51, a52, a41, a42, a43, a61, a62, a63, bl4, bl5, bh4, bh5, bh6)``: pitch rate
-    u5 = a51 u1 + a52 u2; yaw rate u4 = a41 u1 + a42 u2 + a43 u3; front spin
-    u6 = a61 u1 + a62 u2 + a63 u3; and the rows' dependent coefficients (for the bias).
-    """
-    (bh1, bh2, bh3, bh4, bh5, bh6,
-     bl1, bl2, bl3, bl4, bl5) = contact_rows(s_roll, c_roll, sp, cp, s_steer, c_steer, k)
-    # normal row: f_r u1 + f_s u2 + f_p u5 = 0
-    a51 = -f_r / f_p
-    a52 = -f_s / f_p
-    # lateral row: bl1 u1 + bl2 u2 + bl3 u3 + bl4 u4 + bl5 u5 = 0
-    inv_l = -1.0 / bl4
-    a41 = (bl1 + bl5 * a51) * inv_l
-    a42 = (bl2 + bl5 * a52) * inv_l
-    a43 = bl3 * inv_l
-    # heading row: bh1 u1 + bh2 u2 + bh3 u3 + bh4 u4 + bh5 u5 + bh6 u6 = 0
-    inv_h = -1.0 / bh6
-    a61 = (bh1 + bh4 * a41 + bh5 * a51) * inv_h
-    a62 = (bh2 + bh4 * a42 + bh5 * a52) * inv_h
-    a63 = (bh3 + bh4 * a43) * inv_h
-    return a51, a52, a41, a42, a43, a61, a62, a63, bl4, bl5, bh4, bh5, bh6
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
 def dependent_speeds(roll, steer, pitch_guess, roll_rate, steer_rate, speed, k):
     """``(pitch, yaw_rate, pitch_rate, front_spin, converged)`` on the constraints."""
     s_r, c_r, s_s, c_s = np.sin(roll), np.cos(roll), np.sin(steer), np.cos(steer)
-    pitch, sp, cp, _, f_r, f_p, f_s, ok = solve_pitch(s_r, c_r, s_s, c_s, pitch_guess, k)
-    a51, a52, a41, a42, a43, a61, a62, a63, _, _, _, _, _ = _embedding(
-        s_r, c_r, sp, cp, s_s, c_s, f_r, f_p, f_s, k)
+    pitch, ok = newton_pitch(s_r, c_r, s_s, c_s, pitch_guess, k)
+    a41, a42, a43, a51, a52, a61, a62, a63 = embedding(s_r, c_r, np.sin(pitch), np.cos(pitch),
+                                                       s_s, c_s, k)
     u5 = a51 * roll_rate + a52 * steer_rate
     u4 = a41 * roll_rate + a42 * steer_rate + a43 * speed
     u6 = a61 * roll_rate + a62 * steer_rate + a63 * speed
@@ -162,10 +145,10 @@ def accelerations(roll, steer, pitch_guess, roll_rate, steer_rate, speed, g_n, t
     pitch_acc, front_spin_acc, pitch, converged)``.
     """
     s_r, c_r, s_s, c_s = np.sin(roll), np.cos(roll), np.sin(steer), np.cos(steer)
-    pitch, sp, cp, _, f_r, f_p, f_s, ok = solve_pitch(s_r, c_r, s_s, c_s, pitch_guess, k)
-    acc = _accelerations_at(s_r, c_r, sp, cp, s_s, c_s, f_r, f_p, f_s, roll_rate, steer_rate,
-                            speed, g_n, t_roll, t_steer, f_long, steer_known, steer_acc,
-                            speed_known, speed_acc, k)
+    pitch, ok = newton_pitch(s_r, c_r, s_s, c_s, pitch_guess, k)
+    acc = _accelerations_at(s_r, c_r, np.sin(pitch), np.cos(pitch), s_s, c_s, roll_rate,
+                            steer_rate, speed, g_n, t_roll, t_steer, f_long, steer_known,
+                            steer_acc, speed_known, speed_acc, k)
     return (acc[0], acc[1], acc[2], acc[3], acc[4], acc[5], acc[6], acc[7], acc[8], pitch, ok)
 
 
@@ -178,38 +161,21 @@ def accelerations_at_pitch(roll, steer, pitch, roll_rate, steer_rate, speed, g_n
     Returns ``(roll_acc, steer_acc, speed_acc, yaw_rate, pitch_rate, front_spin, yaw_acc,
     pitch_acc, front_spin_acc)``.
     """
-    s_r, c_r, s_s, c_s = np.sin(roll), np.cos(roll), np.sin(steer), np.cos(steer)
-    sp, cp = np.sin(pitch), np.cos(pitch)
-    _, f_r, f_p, f_s = contact_height(s_r, c_r, sp, cp, s_s, c_s, k)
-    return _accelerations_at(s_r, c_r, sp, cp, s_s, c_s, f_r, f_p, f_s, roll_rate, steer_rate,
-                             speed, g_n, t_roll, t_steer, f_long, steer_known, steer_acc,
-                             speed_known, speed_acc, k)
+    return _accelerations_at(np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch),
+                             np.sin(steer), np.cos(steer), roll_rate, steer_rate, speed, g_n,
+                             t_roll, t_steer, f_long, steer_known, steer_acc, speed_known,
+                             speed_acc, k)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _accelerations_at(s_r, c_r, sp, cp, s_s, c_s, f_r, f_p, f_s, roll_rate, steer_rate, speed,
-                      g_n, t_roll, t_steer, f_long, steer_known, steer_acc, speed_known,
-                      speed_acc, k):
-    """Steps 2 and 3 of the module doc from the angles' sines and cosines and the gradient
-    of the contact constraint."""
-    a51, a52, a41, a42, a43, a61, a62, a63, bl4, bl5, bh4, bh5, bh6 = _embedding(
-        s_r, c_r, sp, cp, s_s, c_s, f_r, f_p, f_s, k)
-    u1, u2, u3 = roll_rate, steer_rate, speed
-    u5 = a51 * u1 + a52 * u2
-    u4 = a41 * u1 + a42 * u2 + a43 * u3
-    u6 = a61 * u1 + a62 * u2 + a63 * u3
-    (m00, m01, m02, m03, m04, m05, m11, m12, m13, m14, m15, m22, m23, m24, m25, m33, m34, m35,
-     m44, m45, m55, f0, f1, f2, f3, f4, f5, c_h, c_l, c_n) = dynamics_terms(
-        s_r, c_r, sp, cp, s_s, c_s, u1, u2, u3, u4, u5, u6, g_n, t_roll, t_steer, f_long, k)
-    # the constraints' accelerations: u_d' = A u_i' + b, triangular like the speeds
-    b5 = -c_n / f_p
-    b4 = -(c_l + bl5 * b5) / bl4
-    b6 = -(c_h + bh4 * b4 + bh5 * b5) / bh6
-
-    r00, r01, r02, r11, r12, r22, y0, y1, y2 = reduced_system(
-        m00, m01, m02, m03, m04, m05, m11, m12, m13, m14, m15, m22, m23, m24, m25, m33, m34,
-        m35, m44, m45, m55, f0, f1, f2, f3, f4, f5, a41, a42, a43, a51, a52, a61, a62, a63,
-        b4, b5, b6)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _accelerations_at(s_r, c_r, sp, cp, s_s, c_s, roll_rate, steer_rate, speed, g_n, t_roll,
+                      t_steer, f_long, steer_known, steer_acc, speed_known, speed_acc, k):
+    """Steps 2 and 3 of the module doc from the angles' sines and cosines: the generated
+    ``constrained_equations`` (embedding, Kane's terms, reduction in one pass) and the solve."""
+    (r00, r01, r02, r11, r12, r22, y0, y1, y2, u4, u5, u6, a41, a42, a43, a51, a52, a61, a62,
+     a63, b4, b5, b6) = constrained_equations(s_r, c_r, sp, cp, s_s, c_s, roll_rate,
+                                              steer_rate, speed, g_n, t_roll, t_steer, f_long,
+                                              k)
     # known accelerations replace their rows (their columns move to the right-hand side)
     if steer_known:
         y0 = y0 - r01 * steer_acc
@@ -225,29 +191,28 @@ def _accelerations_at(s_r, c_r, sp, cp, s_s, c_s, f_r, f_p, f_s, roll_rate, stee
         r02 = 0.0
         r12 = 0.0
         r22 = 1.0
-    x0, x1, x2 = _ldl_solve3(r00, r01, r02, r11, r12, r22, y0, y1, y2)
+    x0, x1, x2 = _solve3(r00, r01, r02, r11, r12, r22, y0, y1, y2)
     return (x0, x1, x2, u4, u5, u6,
             a41 * x0 + a42 * x1 + a43 * x2 + b4,
             a51 * x0 + a52 * x1 + b5,
             a61 * x0 + a62 * x1 + a63 * x2 + b6)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _ldl_solve3(r00, r01, r02, r11, r12, r22, y0, y1, y2):
-    """Solve the symmetric positive definite 3 x 3 system r x = y by LDL^T (no square root)."""
-    d0 = r00
-    l10 = r01 / d0
-    l20 = r02 / d0
-    d1 = r11 - l10 * r01
-    l21 = (r12 - l20 * r01) / d1
-    d2 = r22 - l20 * r02 - l21 * l21 * d1
-    z0 = y0
-    z1 = y1 - l10 * z0
-    z2 = y2 - l20 * z0 - l21 * z1
-    x2 = z2 / d2
-    x1 = z1 / d1 - l21 * x2
-    x0 = z0 / d0 - l10 * x1 - l20 * x2
-    return x0, x1, x2
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _solve3(r00, r01, r02, r11, r12, r22, y0, y1, y2):
+    """Solve the symmetric positive definite 3 x 3 system r x = y by its adjugate: the
+    cofactors are independent products, one division (a short dependency chain per stage,
+    where LDL^T has three divisions in series)."""
+    c00 = r11 * r22 - r12 * r12
+    c01 = r02 * r12 - r01 * r22
+    c02 = r01 * r12 - r02 * r11
+    c11 = r00 * r22 - r02 * r02
+    c12 = r01 * r02 - r00 * r12
+    c22 = r00 * r11 - r01 * r01
+    inv_det = 1.0 / (r00 * c00 + r01 * c01 + r02 * c02)
+    return ((c00 * y0 + c01 * y1 + c02 * y2) * inv_det,
+            (c01 * y0 + c11 * y1 + c12 * y2) * inv_det,
+            (c02 * y0 + c12 * y1 + c22 * y2) * inv_det)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -278,23 +243,24 @@ def constraint_residual(roll, steer, pitch, roll_rate, steer_rate, speed, k):
 
 
 # ------------------------------------------------------------------------------------- stepping
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _rates(v, heading, roll, steer, roll_rate, steer_rate, pitch, u, ps, k, held, direction):
-    """One RK4 stage at the stage's ``pitch`` (integrated, not solved): dx/dt in packed order
-    (12 entries) and the pitch rate."""
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _rates(v, s_head, c_head, s_r, c_r, s_s, c_s, sp, cp, roll_rate, steer_rate, u, ps, k, held,
+           direction):
+    """One RK4 stage from the sines and cosines of the stage's heading, roll, steer and pitch
+    (integrated, not solved): dx/dt in packed order (12 entries) and the pitch rate."""
     prescribe = u[sd.U_PRESCRIBE_STEER] != 0.0
     f_long = sd._active_force(v, u, held) - direction * held[sd.H_RESISTANCE]
     g_n = ps[sd.P_G] * held[sd.H_COS_GRADE]
     (roll_acc, steer_acc, speed_acc, yaw_rate, pitch_rate, front_spin, _, _,
-     _) = accelerations_at_pitch(roll, steer, pitch, roll_rate, steer_rate, v, g_n,
-                                 u[sd.U_ROLL_TORQUE], u[sd.U_STEER_TORQUE], f_long, prescribe,
-                                 u[sd.U_STEER_ACCEL], direction == 0.0, 0.0, k)
+     _) = _accelerations_at(s_r, c_r, sp, cp, s_s, c_s, roll_rate, steer_rate, v, g_n,
+                            u[sd.U_ROLL_TORQUE], u[sd.U_STEER_TORQUE], f_long, prescribe,
+                            u[sd.U_STEER_ACCEL], direction == 0.0, 0.0, k)
     horizontal = v * held[sd.H_COS_GRADE]
     return ((speed_acc,                         # IDX_SPEED
              v,                                 # IDX_DISTANCE
              yaw_rate,                          # IDX_HEADING
-             horizontal * np.cos(heading),      # IDX_X
-             horizontal * np.sin(heading),      # IDX_Y
+             horizontal * c_head,               # IDX_X
+             horizontal * s_head,               # IDX_Y
              v * held[sd.H_SIN_GRADE],          # IDX_Z
              roll_rate,                         # IDX_ROLL
              steer_rate,                        # IDX_STEER
@@ -303,6 +269,25 @@ def _rates(v, heading, roll, steer, roll_rate, steer_rate, pitch, u, ps, k, held
              v / ps[sd.P_RR] + pitch_rate,      # IDX_REAR_WHEEL (relative to the frame)
              -front_spin),                      # IDX_FRONT_WHEEL
             pitch_rate)
+
+
+#: Largest angle increment (rad) whose sine and cosine :func:`_sincos_from` takes from the
+#: Taylor series (to d^9 and d^10: truncation below 1e-20 relative); larger ones from np.sin.
+SMALL_INCREMENT = 0.0625
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _sincos_from(angle, s0, c0, d):
+    """sin and cos of ``angle`` = angle0 + d from those of angle0 (``s0``, ``c0``): for a
+    small increment d by the addition theorem with the Taylor series of sin d and cos d (a
+    few multiply-adds, within an ulp or two of np.sin, np.cos), else by np.sin, np.cos."""
+    if abs(d) > SMALL_INCREMENT:
+        return np.sin(angle), np.cos(angle)
+    d2 = d * d
+    sd_ = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
+    cd_m1 = -0.5 * d2 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0
+                                                                 * (1.0 - d2 / 90.0))))
+    return s0 + (s0 * cd_m1 + c0 * sd_), c0 + (c0 * cd_m1 - s0 * sd_)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -320,22 +305,31 @@ def rhs_block(x, u, ps, k, pitch_guess, out):
     from ``pitch_guess`` (the full model's derivative). Returns ``(status, pitch)``."""
     held = sd.held_terms(u, ps)
     direction = sd._direction(x[IDX_SPEED], u, held)
-    pitch, _, _, _, _, _, _, ok = solve_pitch(np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]),
-                                              np.sin(x[IDX_STEER]), np.cos(x[IDX_STEER]),
-                                              pitch_guess, k)
-    f, _ = _rates(x[IDX_SPEED], x[IDX_HEADING], x[IDX_ROLL], x[IDX_STEER], x[IDX_ROLL_RATE],
-                  x[IDX_STEER_RATE], pitch, u, ps, k, held, direction)
+    pitch, ok = newton_pitch(np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]), np.sin(x[IDX_STEER]),
+                             np.cos(x[IDX_STEER]), pitch_guess, k)
+    f, _ = _rates(x[IDX_SPEED], np.sin(x[IDX_HEADING]), np.cos(x[IDX_HEADING]),
+                  np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]), np.sin(x[IDX_STEER]),
+                  np.cos(x[IDX_STEER]), np.sin(pitch), np.cos(pitch), x[IDX_ROLL_RATE],
+                  x[IDX_STEER_RATE], u, ps, k, held, direction)
     for i in range(12):
         out[i] = f[i]
     return (ST_OK if ok else ST_NO_CONTACT), pitch
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _stage(x0, kk, h):
-    return (x0[IDX_SPEED] + h * kk[IDX_SPEED], x0[IDX_HEADING] + h * kk[IDX_HEADING],
-            x0[IDX_ROLL] + h * kk[IDX_ROLL], x0[IDX_STEER] + h * kk[IDX_STEER],
-            x0[IDX_ROLL_RATE] + h * kk[IDX_ROLL_RATE],
-            x0[IDX_STEER_RATE] + h * kk[IDX_STEER_RATE])
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _stage_rates(x0, sh0, ch0, sr0, cr0, ss0, cs0, pitch0, sp0, cp0, kk, rr, h, u, ps, k, held,
+                 direction):
+    """The rates at the RK4 stage x0 + h kk (pitch0 + h rr), the stage's sines and cosines
+    from the start's (:func:`_sincos_from`)."""
+    d_head, d_roll = h * kk[IDX_HEADING], h * kk[IDX_ROLL]
+    d_steer, d_pitch = h * kk[IDX_STEER], h * rr
+    s_head, c_head = _sincos_from(x0[IDX_HEADING] + d_head, sh0, ch0, d_head)
+    s_r, c_r = _sincos_from(x0[IDX_ROLL] + d_roll, sr0, cr0, d_roll)
+    s_s, c_s = _sincos_from(x0[IDX_STEER] + d_steer, ss0, cs0, d_steer)
+    sp, cp = _sincos_from(pitch0 + d_pitch, sp0, cp0, d_pitch)
+    return _rates(x0[IDX_SPEED] + h * kk[IDX_SPEED], s_head, c_head, s_r, c_r, s_s, c_s, sp, cp,
+                  x0[IDX_ROLL_RATE] + h * kk[IDX_ROLL_RATE],
+                  x0[IDX_STEER_RATE] + h * kk[IDX_STEER_RATE], u, ps, k, held, direction)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -351,8 +345,8 @@ def rk4_step_kernel(x, u, ps, k, dt, out):
     ok = True
     if prescribe:
         steer = u[sd.U_STEER_ANGLE]
-        pitch0, _, _, _, _, _, _, ok = solve_pitch(np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]),
-                                                   np.sin(steer), np.cos(steer), pitch0, k)
+        pitch0, ok = newton_pitch(np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]), np.sin(steer),
+                                  np.cos(steer), pitch0, k)
     pitch, ok_end = _rk4(x, pitch0, u, ps, k, dt, out)
     out[IDX_PITCH] = pitch
     return ST_OK if ok and ok_end else ST_NO_CONTACT
@@ -376,8 +370,8 @@ def rk4_step_block(x, u, ps, k, dt, pitch_guess, out):
     resistances can hold the bicycle at rest ends the step at exactly 0.
     """
     steer = u[sd.U_STEER_ANGLE] if u[sd.U_PRESCRIBE_STEER] != 0.0 else x[IDX_STEER]
-    pitch0, _, _, _, _, _, _, ok = solve_pitch(np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]),
-                                               np.sin(steer), np.cos(steer), pitch_guess, k)
+    pitch0, ok = newton_pitch(np.sin(x[IDX_ROLL]), np.cos(x[IDX_ROLL]), np.sin(steer),
+                              np.cos(steer), pitch_guess, k)
     pitch, ok_end = _rk4(x, pitch0, u, ps, k, dt, out)
     return (ST_OK if ok and ok_end else ST_NO_CONTACT), pitch
 
@@ -394,25 +388,27 @@ def _rk4(x, pitch0, u, ps, k, dt, out):
     direction = sd._direction(v0, u, held)
     x0 = (x[0], x[1], x[2], x[3], x[4], x[5], x[6], steer0, x[8], steer_rate0, x[10], x[11])
     h2 = 0.5 * dt
-    k1, r1 = _rates(x0[IDX_SPEED], x0[IDX_HEADING], x0[IDX_ROLL], x0[IDX_STEER],
-                    x0[IDX_ROLL_RATE], x0[IDX_STEER_RATE], pitch0, u, ps, k, held, direction)
-    s = _stage(x0, k1, h2)
-    k2, r2 = _rates(s[0], s[1], s[2], s[3], s[4], s[5], pitch0 + h2 * r1, u, ps, k, held,
-                    direction)
-    s = _stage(x0, k2, h2)
-    k3, r3 = _rates(s[0], s[1], s[2], s[3], s[4], s[5], pitch0 + h2 * r2, u, ps, k, held,
-                    direction)
-    s = _stage(x0, k3, dt)
-    k4, r4 = _rates(s[0], s[1], s[2], s[3], s[4], s[5], pitch0 + dt * r3, u, ps, k, held,
-                    direction)
+    # the stages' sines and cosines from the step's start by the addition theorem
+    sh0, ch0 = np.sin(x0[IDX_HEADING]), np.cos(x0[IDX_HEADING])
+    sr0, cr0 = np.sin(x0[IDX_ROLL]), np.cos(x0[IDX_ROLL])
+    ss0, cs0 = np.sin(steer0), np.cos(steer0)
+    sp0, cp0 = np.sin(pitch0), np.cos(pitch0)
+    k1, r1 = _rates(v0, sh0, ch0, sr0, cr0, ss0, cs0, sp0, cp0, x0[IDX_ROLL_RATE],
+                    x0[IDX_STEER_RATE], u, ps, k, held, direction)
+    k2, r2 = _stage_rates(x0, sh0, ch0, sr0, cr0, ss0, cs0, pitch0, sp0, cp0, k1, r1, h2, u,
+                          ps, k, held, direction)
+    k3, r3 = _stage_rates(x0, sh0, ch0, sr0, cr0, ss0, cs0, pitch0, sp0, cp0, k2, r2, h2, u,
+                          ps, k, held, direction)
+    k4, r4 = _stage_rates(x0, sh0, ch0, sr0, cr0, ss0, cs0, pitch0, sp0, cp0, k3, r3, dt, u,
+                          ps, k, held, direction)
     h6 = dt / 6.0
     sd.rk4_combine(out, x0, k1, k2, k3, k4, h6)
     v1 = out[IDX_SPEED]
     if v0 * v1 < 0.0 and abs(sd._active_force(0.0, u, held)) <= held[sd.H_RESISTANCE]:
         out[IDX_SPEED] = 0.0
-    pitch, _, _, _, _, _, _, ok = solve_pitch(
-        np.sin(out[IDX_ROLL]), np.cos(out[IDX_ROLL]), np.sin(out[IDX_STEER]),
-        np.cos(out[IDX_STEER]), sd._combine(pitch0, r1, r2, r3, r4, h6), k)
+    pitch, ok = newton_pitch(np.sin(out[IDX_ROLL]), np.cos(out[IDX_ROLL]),
+                             np.sin(out[IDX_STEER]), np.cos(out[IDX_STEER]),
+                             sd._combine(pitch0, r1, r2, r3, r4, h6), k)
     for i in (IDX_ROLL, IDX_STEER, IDX_ROLL_RATE, IDX_STEER_RATE):
         if abs(out[i]) < sd.FLUSH_BELOW:
             out[i] = 0.0
