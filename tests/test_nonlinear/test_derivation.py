@@ -102,6 +102,46 @@ def test_reduced_system_is_t_transpose_m_t():
     np.testing.assert_allclose(got[6:], want_y, rtol=1e-13, atol=1e-13)
 
 
+
+def _kane_route(angles, speeds, inputs, k):
+    """The constrained equations the long way, for :func:`constrained_equations` to equal:
+    KanesMethod's M, F and contact bias c (``dynamics_terms``), the constraint rows B
+    (``contact_rows`` and the gradient of f) solved for the dependent speeds by NumPy
+    (u_d = A u_i, u_d' = A u_i' + b from B u' + c = 0) and T^T M T, T^T (F - M [0; b])."""
+    trig = _trig(*angles)
+    _, f_roll, f_pitch, f_steer = eq.contact_height(*trig, k)
+    rows = eq.contact_rows(*trig, k)
+    # speeds (roll rate, steer rate, speed, yaw rate, pitch rate, front spin)
+    b_rows = np.array([rows[:6], [*rows[6:11], 0.0],
+                       [f_roll, f_steer, 0.0, 0.0, f_pitch, 0.0]])
+    a = -np.linalg.solve(b_rows[:, 3:], b_rows[:, :3])
+    u = np.concatenate([speeds, a @ speeds])
+    terms = np.array(eq.dynamics_terms(*trig, *u, *inputs, k))
+    m, f, c = _mass(terms), terms[21:27], terms[27:30]
+    bias = -np.linalg.solve(b_rows[:, 3:], c)
+    t = np.vstack([np.eye(3), a])
+    r = t.T @ m @ t
+    y = t.T @ (f - m @ np.concatenate([np.zeros(3), bias]))
+    return r[np.triu_indices(3)], y, u[3:], a, bias
+
+
+@pytest.mark.parametrize("angles", STATES)
+def test_constrained_equations_equal_kanes_method(model, angles):
+    # the per-step kernel's forcing and contact bias come from recursive kinematics (the
+    # script's recursive_terms), KanesMethod's from differentiated velocities: two routes
+    speeds = RNG.normal(size=3) * [1.0, 1.0, 5.0]
+    inputs = (9.81 * RNG.uniform(0.9, 1.0), *RNG.normal(size=3) * [5.0, 2.0, 20.0])
+    got = eq.constrained_equations(*_trig(*angles), *speeds, *inputs, model.k)
+    r, y, dependent, a, bias = _kane_route(angles, speeds, inputs, model.k)
+    np.testing.assert_allclose(got[:6], r, rtol=1e-13, atol=1e-13 * np.abs(r).max())
+    np.testing.assert_allclose(got[6:9], y, rtol=1e-12, atol=1e-13 * np.abs(y).max())
+    np.testing.assert_allclose(got[9:12], dependent, rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(got[12:20], np.delete(a.ravel(), 5), rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(got[20:23], bias, rtol=1e-12, atol=1e-13 * np.abs(bias).max())
+    assert abs(a[1, 2]) < 1e-15                   # the pitch rate does not depend on the speed
+    assert np.abs(y).max() > 1.0 and np.abs(bias).max() > 0.1     # not a comparison of zeros
+
+
 @pytest.fixture(scope="module")
 def derivation():
     spec = importlib.util.spec_from_file_location("derive_nonlinear", SCRIPT)

@@ -10,12 +10,15 @@ here numerically:
 2. **Nonholonomic constraints**: the front wheel's material contact point at rest, in the
    rows normal to the road (the gradient of f), across the wheel's track and along it. In that
    order the rows are triangular in the dependent speeds (pitch rate; yaw rate; front wheel
-   spin), so u_d = A u_i is three divisions, no matrix solve (:func:`_embedding`).
+   spin), so u_d = A u_i is three divisions, no matrix solve (generated ``embedding``, and
+   inside ``constrained_equations``).
 3. **Reduced equations** (Kane's method with nonholonomic partial velocities): with T = [I; A]
    and u_d' = A u_i' + b (b from the constraints' velocity-product terms c),
    T^T M T u_i' = T^T (F - M [0; b]), a symmetric positive definite 3 x 3 system solved by
-   LDL^T (:func:`accelerations`). Independent speeds u_i: roll rate, steer rate and the rear
-   contact's forward speed v.
+   its adjugate (:func:`_solve3`, one division). One generated function per evaluation,
+   ``constrained_equations``, forms steps 2-3 (Kane's M; the forcing F and the contact bias
+   c by recursive kinematics, equal to KanesMethod's ``dynamics_terms``, tested). Independent
+   speeds u_i: roll rate, steer rate and the rear contact's forward speed v.
 
 Everything is written for float64 and complex128 alike (``np.sin``, ``abs``, no branches on
 values except Newton's stopping test), so `velosim.nonlinear.linearise` differentiates these very
@@ -274,6 +277,8 @@ def _rates(v, s_head, c_head, s_r, c_r, s_s, c_s, sp, cp, roll_rate, steer_rate,
 #: Largest angle increment (rad) whose sine and cosine :func:`_sincos_from` takes from the
 #: Taylor series (to d^9 and d^10: truncation below 1e-20 relative); larger ones from np.sin.
 SMALL_INCREMENT = 0.0625
+_S3, _S5, _S7, _S9 = 1.0 / 6.0, 1.0 / 120.0, 1.0 / 5040.0, 1.0 / 362880.0
+_C2, _C4, _C6, _C8, _C10 = 0.5, 1.0 / 24.0, 1.0 / 720.0, 1.0 / 40320.0, 1.0 / 3628800.0
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -284,10 +289,10 @@ def _sincos_from(angle, s0, c0, d):
     if abs(d) > SMALL_INCREMENT:
         return np.sin(angle), np.cos(angle)
     d2 = d * d
-    sd_ = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
-    cd_m1 = -0.5 * d2 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0
-                                                                 * (1.0 - d2 / 90.0))))
-    return s0 + (s0 * cd_m1 + c0 * sd_), c0 + (c0 * cd_m1 - s0 * sd_)
+    # Taylor coefficients 1/3!, -1/5!, 1/7!, -1/9! and 1/2!, -1/4!, ... as products (no division)
+    sin_d = d - d * d2 * (_S3 - d2 * (_S5 - d2 * (_S7 - d2 * _S9)))
+    cos_d_m1 = -d2 * (_C2 - d2 * (_C4 - d2 * (_C6 - d2 * (_C8 - d2 * _C10))))
+    return s0 + (s0 * cos_d_m1 + c0 * sin_d), c0 + (c0 * cos_d_m1 - s0 * sin_d)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -416,14 +421,20 @@ def _rk4(x, pitch0, u, ps, k, dt, out):
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_run_kernel(x, u, ps, k, dt, n_steps, roll_limit, traj):
-    """Up to ``n_steps`` RK4 steps under constant inputs, each state into a row of ``traj``
-    (n_steps + 1, 13; row 0 is ``x``). Stops early when |roll| exceeds ``roll_limit`` (fallen)
-    or a step fails (no contact, non-finite state).
+def rk4_run_kernel(x, u, ps, k, dt, n_steps, roll_limit):
+    """Up to ``n_steps`` RK4 steps under constant inputs from ``x`` (13). Stops early when
+    |roll| exceeds ``roll_limit`` (fallen) or a step fails (no contact, non-finite state).
 
-    Returns ``(rows written, status)``: status 0 completed, 1 fell, 2 no contact, 3 diverged.
+    Returns ``(traj, rows written, status)``: ``traj`` (n_steps + 1, 13), row 0 is ``x``;
+    status 0 completed, 1 fell, 2 no contact, 3 diverged. The trajectory is allocated here,
+    like the linear submodel's: NumPy asks for transparent huge pages (madvise) on arrays this
+    large, and where the kernel then compacts memory on the first touch (THP defrag
+    "madvise", as on the shared benchmark machine) the first 62 MB array of a process (a
+    10-minute ride) cost 0.15-0.2 s to allocate and touch, about a third of the ride's
+    computing time; Numba's allocator takes ordinary pages (0.03 s).
     """
     n = x.shape[0]
+    traj = np.empty((n_steps + 1, n))
     for i in range(n):
         traj[0, i] = x[i]
     cur = traj[0]
@@ -431,14 +442,14 @@ def rk4_run_kernel(x, u, ps, k, dt, n_steps, roll_limit, traj):
         nxt = traj[step + 1]
         st = rk4_step_kernel(cur, u, ps, k, dt, nxt)
         if st != ST_OK:
-            return step + 1, RUN_NO_CONTACT
+            return traj, step + 1, RUN_NO_CONTACT
         for i in range(n):
             if not np.isfinite(nxt[i]):
-                return step + 2, RUN_DIVERGED
+                return traj, step + 2, RUN_DIVERGED
         if abs(nxt[IDX_ROLL]) > roll_limit:
-            return step + 2, RUN_FELL
+            return traj, step + 2, RUN_FELL
         cur = nxt
-    return n_steps + 1, RUN_COMPLETED
+    return traj, n_steps + 1, RUN_COMPLETED
 
 
 @njit(cache=True, error_model="numpy")

@@ -223,8 +223,7 @@ class NonlinearWhipple:
         if abs(x[nd.IDX_ROLL]) > roll_limit:
             raise ParameterError("roll", state.roll, f"|roll| below the roll limit {roll_limit}")
         u = self.linear.pack_inputs(inputs if inputs is not None else StabilityInputs())
-        traj = np.empty((n + 1, nd.N_STATE))
-        rows, status = nd.rk4_run_kernel(x, u, self.ps, self.k, h, n, float(roll_limit), traj)
+        traj, rows, status = nd.rk4_run_kernel(x, u, self.ps, self.k, h, n, float(roll_limit))
         traj = traj[:rows]
         energy = np.full(rows, np.nan)
         worst = math.nan
