@@ -42,11 +42,31 @@ def test_emulator_process_and_probe(capsys):
         st = json.loads(capsys.readouterr().out)
         assert st["connected"] and st["power_w"] == 240 and st["cadence_rpm"] == 85
         assert st["control_results"]["SUCCESS"] >= 2 and st["error_count"] == 0
+        assert st["control"] == "in control"
         assert any("connected to dircon://127.0.0.1" in e for e in st["events"])
     finally:
         emu.terminate()
         _, err = emu.communicate(timeout=20)
     assert "REQUEST_CONTROL" in err and "START_OR_RESUME" in err and "RESET" in err
+
+
+def test_probe_that_never_connects_fails_in_one_line(capsys):
+    url = f"dircon://127.0.0.1:{free_port()}"  # nothing listens there
+    assert run(["trainer", "probe", url, "--seconds", "1.2"]) == 1
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert err.startswith("velosim: error: no trainer reached in 1.2 s (") and \
+        "cannot connect" in err and url in err, err
+    assert "in control" not in captured.out
+    assert run(["trainer", "probe", url, "--seconds", "0.6", "--json"]) == 1
+    st = json.loads(capsys.readouterr().out)
+    assert st["control"] == "unknown" and st["connects"] == 0 and not st["connected"]
+    # attempts refused are connect failures, not disconnects of a connection never made
+    assert st["errors"].get("connect_failed", 0) >= 1 and "disconnects" not in st["errors"]
+    from velosim.cli.trainer import trainer_summary
+
+    assert "control unknown (never connected)" in trainer_summary(st)
 
 
 @pytest.mark.parametrize("argv, expected", [
@@ -61,11 +81,50 @@ def test_bad_input_is_one_line_exit_2(capsys, argv, expected):
     assert "\n" not in err and "Traceback" not in err and expected in err
 
 
+@pytest.mark.parametrize("argv, expected", [
+    # refused at once, not retried every 10 s for ever
+    (["--trainer", "dircon://[::1"], "trainer = 'dircon://[::1': expected dircon://HOST[:PORT] "
+                                     "with the IPv6 address closed by ']'"),
+    (["--trainer", "dircon://trainer:0"], "a port in 1-65535"),
+    (["--trainer", "ble://AA:BB:CC"], "a Bluetooth address"),
+    # the trainer's options mean nothing without one: refused, not ignored
+    (["--trainer-erg", "180"], "--trainer-erg needs --trainer URL"),
+    (["--trainer-read-only"], "--trainer-read-only needs --trainer URL"),
+    (["--trainer-watchdog", "2", "--trainer-drive", "crank"],
+     "--trainer-watchdog, --trainer-drive need --trainer URL"),
+])
+def test_serve_refuses_bad_trainer_options_at_once(capsys, argv, expected):
+    t0 = time.monotonic()
+    assert run(["serve", "--no-log", "--duration", "1", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err and expected in err, err
+    assert time.monotonic() - t0 < 5  # before any engine starts
+
+
 def test_bluetooth_without_the_extra_names_it(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "bleak", None)
     assert run(["trainer", "probe", "ble://AA:BB:CC:DD:EE:FF"]) == 2
     err = capsys.readouterr().err.strip()
     assert "velosim[trainer]" in err and "\n" not in err
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="BlueZ over D-Bus is Linux's")
+def test_discover_without_bluez_says_so_and_still_lists_mdns(monkeypatch, capsys):
+    pytest.importorskip("bleak")
+    import velosim.trainer.discover as discover
+
+    # a system bus that is not there, as on a machine without BlueZ and D-Bus (the real scan
+    # runs and fails); the mDNS half answers with one trainer (tests send nothing out)
+    monkeypatch.setenv("DBUS_SYSTEM_BUS_ADDRESS", "unix:path=/nonexistent/velosim-test-bus")
+    row = {"transport": "dircon", "name": "KICKR 1234", "url": "dircon://192.0.2.7:36866",
+           "serial": "1", "services": ["0x1826"], "ftms": True}
+    monkeypatch.setattr(discover, "find_dircon", lambda timeout: [row])
+    assert run(["trainer", "discover", "--timeout", "0.5"]) == 0
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "\n" not in err and err.startswith("velosim: no Bluetooth scan: the Bluetooth stack "
+                                              "(BlueZ over D-Bus) is not available"), err
+    assert "dircon://192.0.2.7:36866" in captured.out and "KICKR 1234" in captured.out
 
 
 def test_mdns_record_of_a_direct_connect_trainer():

@@ -129,7 +129,10 @@ class TrainerLink:
         self.last_status = ""
         self.last_sent: dict[str, object] = {}
         self.connects = 0
+        self.connect_attempts = 0
+        self.last_error = ""
         self.watchdog_trips = 0
+        self._up = False  # this attempt got as far as a connection
         self._stale = True
         self._cp_lock = asyncio.Lock()
         self._cp_waiter: tuple[int, asyncio.Future] | None = None
@@ -139,7 +142,8 @@ class TrainerLink:
         self._task: asyncio.Task | None = None
 
     # -- events -------------------------------------------------------------------------------
-    def _event(self, text: str) -> None:
+    def event(self, text: str) -> None:
+        """Report ``text`` (kept in :attr:`events`, handed to ``on_event``)."""
         self.events.append((time.time(), text))
         if self.on_event is not None:
             with contextlib.suppress(Exception):
@@ -203,13 +207,13 @@ class TrainerLink:
         elif status.code in (StatusCode.RESET, StatusCode.STOPPED_BY_SAFETY_KEY,
                              StatusCode.STOPPED_OR_PAUSED_BY_USER,
                              StatusCode.STARTED_OR_RESUMED_BY_USER):
-            self._event(f"trainer: {status.describe()}")
+            self.event(f"trainer: {status.describe()}")
 
     def _go_read_only(self, reason: str) -> None:
         if not self.read_only:
             self.read_only = True
             self.read_only_reason = reason
-            self._event(f"trainer: {reason}; riding read-only (power and cadence are read, "
+            self.event(f"trainer: {reason}; riding read-only (power and cadence are read, "
                         "the resistance is the trainer's own)")
 
     # -- sample for the rider -----------------------------------------------------------------
@@ -233,12 +237,22 @@ class TrainerLink:
             "heart_rate": v.get("heart_rate"),
         }
 
+    def control(self) -> str:
+        """Who sets the trainer's resistance: ``"in control"``, ``"read-only"``, ``"none"``
+        (not connected now) or ``"unknown"`` (never connected: nothing is known of it)."""
+        if self.connects == 0:
+            return "unknown"
+        if not self.transport.connected:
+            return "none"
+        return "read-only" if self.read_only else "in control"
+
     def status(self) -> dict[str, object]:
         """Everything `velosim status` and the page show about the trainer."""
         s = self.sample()
         return {
             "transport": self.transport.kind, "address": self.transport.address,
             "state": self.state, "connected": self.transport.connected,
+            "control": self.control(),
             "read_only": self.read_only, "read_only_reason": self.read_only_reason,
             "fresh": s["fresh"], "data_age_s": s["age_s"],
             "power_w": self.values.get("instantaneous_power"),
@@ -247,7 +261,8 @@ class TrainerLink:
             "messages": dict(self.counts), "errors": dict(self.problems),
             "error_count": sum(self.problems.values()),
             "control_results": dict(self.control_results),
-            "connects": self.connects, "watchdog_trips": self.watchdog_trips,
+            "connects": self.connects, "connect_attempts": self.connect_attempts,
+            "last_error": self.last_error, "watchdog_trips": self.watchdog_trips,
             "watchdog_s": self.watchdog_s,
             "features": sorted(self.features.target_settings) if self.features else None,
             "transport_stats": self.transport.stats(),
@@ -275,11 +290,11 @@ class TrainerLink:
                 resp = await asyncio.wait_for(fut, self.response_timeout)
             except TransportError as exc:
                 self.problems["control_write_failed"] += 1
-                self._event(f"trainer: {request.op.name} not written ({exc})")
+                self.event(f"trainer: {request.op.name} not written ({exc})")
                 return None
             except TimeoutError:
                 self.problems["control_no_indication"] += 1
-                self._event(f"trainer: no response to {request.op.name} within "
+                self.event(f"trainer: no response to {request.op.name} within "
                             f"{self.response_timeout:g} s")
                 return None
             finally:
@@ -288,7 +303,7 @@ class TrainerLink:
         if not resp.ok:
             self.problems["control_refused"] += 1
             if request.op is not OpCode.REQUEST_CONTROL:
-                self._event(f"trainer: {resp.describe()} ({resp.result.text})")
+                self.event(f"trainer: {resp.describe()} ({resp.result.text})")
             if resp.result is ResultCode.CONTROL_NOT_PERMITTED and \
                     request.op is not OpCode.REQUEST_CONTROL:
                 self._go_read_only(f"the trainer refused {request.op.name} "
@@ -327,7 +342,9 @@ class TrainerLink:
         t.on_notify = self._on_notify
         t.on_disconnect = self._dropped.set
         self._dropped.clear()
+        self.connect_attempts += 1
         await t.connect(self.connect_timeout)
+        self._up = True
         chars = await t.characteristics()
         if not chars.get(IBD, 0) & (PROP_NOTIFY | PROP_INDICATE):
             raise TransportError(f"{t.address}: the Fitness Machine Service has no Indoor Bike "
@@ -351,7 +368,7 @@ class TrainerLink:
             await t.subscribe(CONTROL)
         self.connects += 1
         self.state = "streaming"
-        self._event(f"trainer: connected to {t.address}")
+        self.event(f"trainer: connected to {t.address}")
         if self.want_control and not has_control:
             self._go_read_only("the trainer has no Control Point")
         elif self.want_control:
@@ -377,15 +394,15 @@ class TrainerLink:
                 self._stale = True
                 self.watchdog_trips += 1
                 self.state = "stale"
-                self._event(f"trainer: no Indoor Bike Data for {self.watchdog_s:g} s; "
+                self.event(f"trainer: no Indoor Bike Data for {self.watchdog_s:g} s; "
                             "rider drive at zero")
             elif age <= self.watchdog_s and self._stale and self.last_rx is not None:
                 self._stale = False
                 self.state = "streaming"
-                self._event("trainer: Indoor Bike Data arriving; rider drive from the trainer")
+                self.event("trainer: Indoor Bike Data arriving; rider drive from the trainer")
             started_long_ago = now - started > 2 * self.watchdog_s
             if age > 2 * self.watchdog_s and started_long_ago:
-                self._event(f"trainer: nothing for {2 * self.watchdog_s:g} s; reconnecting")
+                self.event(f"trainer: nothing for {2 * self.watchdog_s:g} s; reconnecting")
                 return
 
     async def run(self) -> None:
@@ -393,13 +410,16 @@ class TrainerLink:
         delay = self.backoff[0]
         while not self._closing:
             self.state = "connecting"
+            self._up = False
             try:
                 await self._session()
                 await self._watch()
                 delay = self.backoff[0]
             except TransportError as exc:
-                self.problems["connect_failed"] += 1
-                self._event(f"trainer: {exc}")
+                # failing to connect, or failing after it (discovery, a dropped connection)
+                self.problems["session_failed" if self._up else "connect_failed"] += 1
+                self.last_error = str(exc)
+                self.event(f"trainer: {exc}")
             finally:
                 with contextlib.suppress(Exception):
                     await self.transport.close()
@@ -408,10 +428,11 @@ class TrainerLink:
             if not self._stale:
                 self._stale = True
                 self.watchdog_trips += 1
-                self._event(f"trainer: {self.transport.address} lost; rider drive at zero; "
+                self.event(f"trainer: {self.transport.address} lost; rider drive at zero; "
                             f"reconnecting")
             self.state = "reconnecting"
-            self.problems["disconnects"] += 1
+            if self._up:  # a connection that was up has gone; a refused attempt is counted above
+                self.problems["disconnects"] += 1
             try:
                 await asyncio.sleep(delay)
             except asyncio.CancelledError:
