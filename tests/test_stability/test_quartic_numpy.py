@@ -88,3 +88,19 @@ def test_one_bicycle_needs_no_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_eigenvalues_take_either_path_with_the_same_bits(bike, monkeypatch):
+    """``eigenvalues`` hands many speeds (or a few thousand once Numba is loaded) to the
+    compiled kernel and fewer to NumPy: the same roots either way."""
+    import velosim.stability.eigen as eigen
+
+    v = np.linspace(0.0, 10.0, 3_001)
+    monkeypatch.setattr(eigen, "_COMPILED_SPEEDS", 10**9)
+    monkeypatch.setattr(eigen, "_COMPILED_SPEEDS_LOADED", 10**9)
+    numpy_path = eigen.eigenvalues(bike, v)
+    monkeypatch.setattr(eigen, "_COMPILED_SPEEDS", 1)
+    compiled_path = eigen.eigenvalues(bike, v)
+    assert np.all(_same_bits(numpy_path, compiled_path))
+    t = speed_polynomial(benchmark_matrices(bike), bike.g, 0.0)
+    assert np.all(_same_bits(numpy_path, quartic_numpy.speed_quartic_roots(t, v)))

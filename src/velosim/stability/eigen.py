@@ -24,6 +24,7 @@ shares nothing with them but the matrices.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,12 @@ from velosim.errors import ParameterError
 from velosim.params.bicycle import Bicycle
 from velosim.stability.quartic_numpy import speed_quartic_roots as one_design_roots
 from velosim.stability.whipple import WhippleMatrices, benchmark_matrices, design_matrices
+
+#: Speeds from which `eigenvalues` takes the compiled kernel (3x the NumPy path's speed, the
+#: same roots bit for bit) though it loads Numba (~0.3 s), and from which it does once Numba
+#: is loaded anyway; fewer go through NumPy, which starts at once (`velosim eig`).
+_COMPILED_SPEEDS = 200_000
+_COMPILED_SPEEDS_LOADED = 2_000
 
 #: Names of the modes, in the column order of `mode_eigenvalues`.
 MODE_NAMES: tuple[str, ...] = ("caster", "capsize", "weave", "weave")
@@ -54,8 +61,9 @@ def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -
     -------
     ndarray of complex, shape speeds.shape + (4,)
         The eigenvalues of A(v) (`state_space`): the roots of its characteristic quartic
-        (`speed_polynomial`; `velosim.stability.quartic_numpy`, NumPy alone: no Numba to
-        import, no kernel to load), sorted per speed into modes as in
+        (`speed_polynomial`; `velosim.stability.quartic_numpy`, NumPy alone, no Numba to
+        import, for one to a few thousand speeds; the compiled `velosim.stability.quartic` for
+        many or once Numba is loaded: the same roots bit for bit), sorted per speed into modes as in
         `MODE_NAMES`: caster, capsize, weave, weave (see `sort_modes`). They agree with the
         reference `companion_eigenvalues` to about 1e-13 relative (the tests).
 
@@ -72,8 +80,11 @@ def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -
     True
     """
     v = np.asarray(speeds, dtype=float)
+    roots = one_design_roots
+    if v.size >= _COMPILED_SPEEDS or (v.size >= _COMPILED_SPEEDS_LOADED and "numba" in sys.modules):
+        from velosim.stability.quartic import speed_quartic_roots as roots  # the same bits
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported just below
-        ev = one_design_roots(speed_polynomial(benchmark_matrices(bike), bike.g, grade), v)
+        ev = roots(speed_polynomial(benchmark_matrices(bike), bike.g, grade), v)
     _check_finite_roots(ev, v, speeds)
     return ev
 
