@@ -80,7 +80,15 @@ def eigenvalue_sweep(bike, bp, model) -> None:
     for label, t in rows:
         ratio = "" if t is t_ours else f"   {t / t_ours:6.1f}x the time of velosim"
         print(f"  {label:<52} {t * 1e3:8.2f} ms{ratio}")
-    print(f"  target: Bicycle.eig / velosim >= 100: {t_classic / t_ours:.0f}")
+    back = []
+    for _ in range(21):     # velosim alone: its caches not flushed by the peers' calls
+        t0 = time.perf_counter()
+        eigenvalues(bike, speeds)
+        back.append(time.perf_counter() - t0)
+    t_back = statistics.median(back)
+    print(f"  {'velosim eigenvalues, 21 calls back to back':<52} {t_back * 1e3:8.2f} ms")
+    print(f"  target: Bicycle.eig / velosim >= 100: {t_classic / t_ours:.0f} interleaved, "
+          f"{t_classic / t_back:.0f} against velosim back to back")
     print(f"  max |difference| vs companion {_max_diff(ours, ref):.1e}, vs calc_eigen "
           f"{_max_diff(ours, theirs):.1e}, vs Bicycle.eig {_max_diff(ours, theirs2):.1e}")
 

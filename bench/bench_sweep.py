@@ -4,8 +4,8 @@ Run: python bench/bench_sweep.py [--designs 100000] [--memory-designs 1000000] [
 
 1. A 100,000-design stability sweep (the benchmark over trail x steer-axis tilt) on a local
    Dask cluster of 1 and of 2 worker processes, the cluster started (and its workers warmed
-   up) before the clock starts; scaling = t(1 worker) / t(2 workers) (target >= 1.7 on 2
-   cores), and the same designs one by one through the single-design path
+   up) before the clock starts, the best of 3 sweeps; scaling = t(1 worker) / t(2 workers)
+   (target >= 1.7 on 2 cores), and the same designs one by one through the single-design path
    (`critical_speeds`, timed on a sample) as the baseline.
 2. designs/s of a comfort sweep (ISO 2631-1 on cobblestone, 10 s evaluated per design) and of
    a ride sweep (the demo scenario, 10 s per design), 2 workers.
@@ -75,8 +75,10 @@ def scaling(n: int, tmp: Path) -> None:
         cluster, client = _cluster(workers)
         startup = time.perf_counter() - t0
         try:
-            sweep(warm, tmp / f"warm-{workers}", client=client)   # imports, Numba caches
-            times[workers], designs = _timed_sweep(spec, client, tmp, f"run-{workers}")
+            # imports and Numba caches on every worker (small chunks, so each gets some)
+            sweep(warm, tmp / f"warm-{workers}", client=client, chunk_size=100)
+            runs = [_timed_sweep(spec, client, tmp, f"run-{workers}-{k}") for k in range(3)]
+            times[workers], designs = min(runs)    # the best of 3: the least disturbed
         finally:
             client.close()
             cluster.close()

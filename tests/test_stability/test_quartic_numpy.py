@@ -90,17 +90,26 @@ def test_one_bicycle_needs_no_numba():
     assert out.strip() == "[]"
 
 
-def test_eigenvalues_take_either_path_with_the_same_bits(bike, monkeypatch):
-    """``eigenvalues`` hands many speeds (or a few thousand once Numba is loaded) to the
-    compiled kernel and fewer to NumPy: the same roots either way."""
-    import velosim.stability.eigen as eigen
-
+def test_eigenvalues_take_either_path_with_the_same_bits(bike):
+    """``eigenvalues`` takes the compiled kernel for many speeds by default and NumPy for few
+    (or as ``compiled`` says): the same roots either way."""
     v = np.linspace(0.0, 10.0, 3_001)
-    monkeypatch.setattr(eigen, "_COMPILED_SPEEDS", 10**9)
-    monkeypatch.setattr(eigen, "_COMPILED_SPEEDS_LOADED", 10**9)
-    numpy_path = eigen.eigenvalues(bike, v)
-    monkeypatch.setattr(eigen, "_COMPILED_SPEEDS", 1)
-    compiled_path = eigen.eigenvalues(bike, v)
-    assert np.all(_same_bits(numpy_path, compiled_path))
+    numpy_path = eigenvalues(bike, v, compiled=False)
+    assert np.all(_same_bits(numpy_path, eigenvalues(bike, v, compiled=True)))
+    assert np.all(_same_bits(numpy_path, eigenvalues(bike, v)))
     t = speed_polynomial(benchmark_matrices(bike), bike.g, 0.0)
     assert np.all(_same_bits(numpy_path, quartic_numpy.speed_quartic_roots(t, v)))
+    assert np.all(_same_bits(eigenvalues(bike, v[:10]), quartic.speed_quartic_roots(t, v[:10])))
+
+
+def test_the_eig_command_needs_no_numba(tmp_path):
+    """``velosim eig`` of 50,000 speeds (a process for one sweep) imports no Numba."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from velosim.cli import run; "
+            f"rc = run(['eig', '--speeds', '0:10:50000', '--out', {str(tmp_path / 'e.npz')!r}]); "
+            "print(rc, 'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split()[-2:] == ["0", "False"]

@@ -120,6 +120,27 @@ def test_on_a_two_worker_cluster_every_design_equals_the_serial_run(tmp_path, cl
     _assert_equals_single_design_path(grid)
 
 
+def test_local_workers_write_their_chunks_and_remote_ones_return_them(tmp_path, client,
+                                                                     monkeypatch):
+    """Workers on this machine write their chunks into the dataset; workers elsewhere (not
+    seeing the driver's files) hand their tables to the driver: the same dataset either way."""
+    from velosim.sweep import execute, runner
+
+    assert execute._workers_are_local(client)
+    written_by_driver = []
+    real_write_chunk = runner.write_chunk
+    monkeypatch.setattr(runner, "write_chunk", lambda *a: (written_by_driver.append(a[1]),
+                                                           real_write_chunk(*a)))
+    local = run(SAMPLE, tmp_path / "local", client=client, chunk_size=7)
+    assert written_by_driver == []
+    monkeypatch.setattr(execute, "_workers_are_local", lambda client: False)
+    remote = run(SAMPLE, tmp_path / "remote", client=client, chunk_size=7)
+    assert sorted(written_by_driver) == list(range(6))
+    pd.testing.assert_frame_equal(local, remote)
+    assert [p.name for p in part_files(tmp_path / "local")] == \
+        [p.name for p in part_files(tmp_path / "remote")]
+
+
 def test_eigenvalues_on_a_speed_grid(tmp_path):
     spec = {**GRID, "vary": {"c": {"values": [0.05, 0.08]}},
             "stability": {"speeds": {"start": 0.0, "stop": 10.0, "num": 11}, "v_max": 12.0}}

@@ -64,7 +64,7 @@ def eig(bicycle_name: str, speeds, grade_deg: float, as_json: bool, out_path: st
         from velosim.cli.vibration import check_plot_path
 
         check_plot_path(plot_path)
-    sweep = eigen_sweep(bike, speeds, grade)
+    sweep = eigen_sweep(bike, speeds, grade, compiled=False)   # NumPy: no Numba to load
     ev = sweep.eigenvalues
     if out_path is not None:
         from velosim.report.tables import write_table

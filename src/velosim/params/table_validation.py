@@ -158,14 +158,16 @@ def _inertia(cols: dict[str, np.ndarray], unc: Mapping[str, float], found: _Find
         def moments(j, ixx=ixx, iyy=iyy, izz=izz, ixz=ixz):
             return (float(ixx[j]), float(iyy[j]), float(izz[j]), float(ixz[j]))
 
-        at = {int(r): j for j, r in enumerate(rows)}
+        def at(i, rows=rows):       # row i's place among the rows checked here (sorted)
+            return int(np.searchsorted(rows, i))
+
         found.refuse(_mask(found.n, rows, ~definite), lambda i, body=body, b=b, m=moments,
-                     xz=xz, at=at: frame_tensor_error(body, b, m(at[i]), xz[at[i]].tolist()))
+                     xz=xz, at=at: frame_tensor_error(body, b, m(at(i)), xz[at(i)].tolist()))
         found.warn(_mask(found.n, rows, definite & ~iyy_positive),
-                   lambda i, body=body, b=b, m=moments, at=at: frame_yy_warning(body, b, m(at[i])))
+                   lambda i, body=body, b=b, m=moments, at=at: frame_yy_warning(body, b, m(at(i))))
         found.warn(_mask(found.n, rows, definite & iyy_positive & missed),
                    lambda i, body=body, b=b, m=moments, p=p, at=at: frame_triangle_warning(
-                       unc, body, b, m(at[i]), *(float(x) for x in p[at[i]])))
+                       unc, body, b, m(at(i)), *(float(x) for x in p[at(i)])))
 
 
 def _mask(n: int, rows: np.ndarray, selected: np.ndarray) -> np.ndarray:

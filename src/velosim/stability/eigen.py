@@ -24,7 +24,6 @@ shares nothing with them but the matrices.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,11 +33,10 @@ from velosim.params.bicycle import Bicycle
 from velosim.stability.quartic_numpy import speed_quartic_roots as one_design_roots
 from velosim.stability.whipple import WhippleMatrices, benchmark_matrices, design_matrices
 
-#: Speeds from which `eigenvalues` takes the compiled kernel (3x the NumPy path's speed, the
-#: same roots bit for bit) though it loads Numba (~0.3 s), and from which it does once Numba
-#: is loaded anyway; fewer go through NumPy, which starts at once (`velosim eig`).
-_COMPILED_SPEEDS = 200_000
-_COMPILED_SPEEDS_LOADED = 2_000
+#: Speeds from which `eigenvalues` takes the compiled kernel by default (3-5x the NumPy path's
+#: speed, the same roots bit for bit; the first call loads Numba, ~0.3 s); fewer go through
+#: NumPy, which starts at once. `velosim eig`, a process for one sweep, always takes NumPy.
+_COMPILED_SPEEDS = 2_000
 
 #: Names of the modes, in the column order of `mode_eigenvalues`.
 MODE_NAMES: tuple[str, ...] = ("caster", "capsize", "weave", "weave")
@@ -46,7 +44,8 @@ MODE_NAMES: tuple[str, ...] = ("caster", "capsize", "weave", "weave")
 _XTOL = 1e-13
 
 
-def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -> np.ndarray:
+def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0, *,
+                compiled: bool | None = None) -> np.ndarray:
     """The four eigenvalues of A(v) at each speed, from the quartic solver.
 
     Parameters
@@ -56,16 +55,19 @@ def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -
         Speeds v (m/s), any shape.
     grade : float, optional
         Road gradient (rad), gravity g cos(grade) normal to the road.
+    compiled : bool, optional
+        The compiled kernel (True) or NumPy (False); default: compiled from 2,000 speeds. The
+        roots are the same bit for bit; only the time differs.
 
     Returns
     -------
     ndarray of complex, shape speeds.shape + (4,)
         The eigenvalues of A(v) (`state_space`): the roots of its characteristic quartic
         (`speed_polynomial`; `velosim.stability.quartic_numpy`, NumPy alone, no Numba to
-        import, for one to a few thousand speeds; the compiled `velosim.stability.quartic` for
-        many or once Numba is loaded: the same roots bit for bit), sorted per speed into modes as in
-        `MODE_NAMES`: caster, capsize, weave, weave (see `sort_modes`). They agree with the
-        reference `companion_eigenvalues` to about 1e-13 relative (the tests).
+        import; or the compiled `velosim.stability.quartic`: see ``compiled``), sorted per
+        speed into modes as in `MODE_NAMES`: caster, capsize, weave, weave (see
+        `sort_modes`). They agree with the reference `companion_eigenvalues` to about 1e-13
+        relative (the tests).
 
     Raises
     ------
@@ -81,7 +83,7 @@ def eigenvalues(bike: Bicycle, speeds: float | np.ndarray, grade: float = 0.0) -
     """
     v = np.asarray(speeds, dtype=float)
     roots = one_design_roots
-    if v.size >= _COMPILED_SPEEDS or (v.size >= _COMPILED_SPEEDS_LOADED and "numba" in sys.modules):
+    if v.size >= _COMPILED_SPEEDS if compiled is None else compiled:
         from velosim.stability.quartic import speed_quartic_roots as roots  # the same bits
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported just below
         ev = roots(speed_polynomial(benchmark_matrices(bike), bike.g, grade), v)

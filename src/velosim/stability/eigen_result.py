@@ -73,8 +73,10 @@ class EigenSweep:
                           ["speed (m/s)", *SLOT_NAMES], rows)
 
 
-def eigen_sweep(bike: Bicycle, speeds, grade: float = 0.0) -> EigenSweep:
-    """The eigenvalues of ``bike`` at ``speeds`` (m/s, 1-D) as an :class:`EigenSweep`.
+def eigen_sweep(bike: Bicycle, speeds, grade: float = 0.0, *,
+                compiled: bool | None = None) -> EigenSweep:
+    """The eigenvalues of ``bike`` at ``speeds`` (m/s, 1-D) as an :class:`EigenSweep`
+    (``compiled``: as for `eigenvalues`).
 
     Examples
     --------
@@ -84,4 +86,5 @@ def eigen_sweep(bike: Bicycle, speeds, grade: float = 0.0) -> EigenSweep:
     [0.4133, -0.7753]
     """
     v = np.atleast_1d(np.asarray(speeds, dtype=float))
-    return EigenSweep(bike.name, v, eigenvalues(bike, v, grade), float(grade))
+    return EigenSweep(bike.name, v, eigenvalues(bike, v, grade, compiled=compiled),
+                      float(grade))

@@ -11,10 +11,14 @@
 - ``client``: a ``distributed.Client`` the caller owns (kept open).
 
 The prepared sweep (spec and payload) is scattered once to every worker; each task carries two
-integers. At most a few tasks per worker thread are in flight: each finished chunk is written
-by the caller (``write``) and released before the next is submitted, so the driver's memory
-stays flat however many designs there are. A worker that dies mid-chunk has its chunks rerun
-elsewhere by the scheduler; a chunk's result is written once, when its task completes.
+integers. At most a few tasks per worker thread are in flight, so the driver's memory stays
+flat however many designs there are. Workers on the driver's machine (a LocalCluster, or a
+cluster whose workers all run here) write their finished chunks into the dataset themselves,
+atomically, and answer with the chunk's size: the driver's CPU (Parquet encoding, moving the
+tables) stays off the cores the workers use. Other workers may not see the driver's
+filesystem: they return each chunk's table, which the caller writes (``write``) and releases
+before the next is submitted. A worker that dies mid-chunk has its chunks rerun elsewhere by
+the scheduler; a chunk's file is complete or absent (atomic), however often it was computed.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from collections.abc import Callable, Iterable, Iterator
 
 from velosim import __version__
 from velosim.errors import ParameterError, VelosimError
+from velosim.sweep.dataset import write_chunk
 from velosim.sweep.kinds import DesignRefused, Job, evaluate_chunk
 
 #: How long (s) each step of reaching a --scheduler may take before giving up.
@@ -196,15 +201,40 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
             cluster.close()
 
 
+def _evaluate_and_write(job: Job, out, index: int, start: int, stop: int):
+    """On a worker of the driver's machine: chunk ``index`` written into ``out`` (atomically);
+    its number of designs, or its `DesignRefused`."""
+    table = evaluate_chunk(job, start, stop)
+    if isinstance(table, DesignRefused):
+        return table
+    write_chunk(out, index, table, job)
+    return table.num_rows
+
+
+def _workers_are_local(client) -> bool:
+    """True when every worker runs on this machine (its address a loopback one or one of
+    this host's), so that it writes into the driver's dataset directory."""
+    mine = {"127.0.0.1", "::1", "localhost", socket.gethostname()}
+    with contextlib.suppress(OSError):
+        mine.update(socket.gethostbyname_ex(socket.gethostname())[2])
+    hosts = set()
+    for address in client.scheduler_info().get("workers", {}):
+        host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
+        hosts.add(host)
+    return bool(hosts) and hosts <= mine
+
+
 def run_on_dask(client, job: Job, todo: Iterable[tuple[int, int, int]],
-                write: Callable[[int, int, int, object], None]) -> None:
+                write: Callable[[int, int, int, object], None], out=None) -> None:
     """Evaluate the chunks ``todo`` ((index, start, stop) each) on ``client``'s cluster
     (`dask_client`); ``write(index, start, stop, table)`` each result on the driver as it
-    arrives."""
+    arrives, ``table`` None for a chunk a worker of this machine wrote into ``out`` itself
+    (when ``out`` is given; see the module docstring)."""
     from distributed import KilledWorker, as_completed
 
     shared = client.scatter(job, broadcast=True, hash=False)
     threads = max(1, sum(client.nthreads().values()))
+    local = out is not None and _workers_are_local(client)
     pending = iter(todo)
     chunk_of = {}
 
@@ -213,8 +243,12 @@ def run_on_dask(client, job: Job, todo: Iterable[tuple[int, int, int]],
         if chunk is None:
             return None
         index, start, stop = chunk
-        future = client.submit(evaluate_chunk, shared, start, stop, pure=False,
-                               key=f"velosim-sweep-{job.digest[:16]}-{index}")
+        key = f"velosim-sweep-{job.digest[:16]}-{index}"
+        if local:
+            future = client.submit(_evaluate_and_write, shared, out, index, start, stop,
+                                   pure=False, key=key)
+        else:
+            future = client.submit(evaluate_chunk, shared, start, stop, pure=False, key=key)
         chunk_of[future.key] = chunk
         return future
 
@@ -230,7 +264,7 @@ def run_on_dask(client, job: Job, todo: Iterable[tuple[int, int, int]],
                                  "are kept: rerun to resume") from None
         if isinstance(table, DesignRefused):
             raise table.as_error(job.spec.source)
-        write(*chunk, table)
+        write(*chunk, None if local else table)
         future.release()
         del table
         nxt = submit_next()

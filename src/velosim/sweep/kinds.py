@@ -12,8 +12,10 @@ A kind module (`velosim.sweep.stability`, `.comfort`, `.ride`) provides
   the core (or its batched kernels) design by design; a design the validation refuses is
   raised as `DesignRefused` in a grid, and given a ``refused`` reason when sampled; the
   validation's warnings of each design (``velosim.errors.VelosimWarning``: one-line texts) are
-  its ``warnings`` (a list, empty when none), recorded rather than shown, so that a sweep
-  says the same in this process and on any worker and stderr is not flooded per design.
+  its ``warnings`` (``columns["warnings"]``: a list of texts per design, or a dict {row:
+  texts} of the designs with any; a list column, empty when none), recorded rather than
+  shown, so that a sweep says the same in this process and on any worker and stderr is not
+  flooded per design.
 """
 
 from __future__ import annotations
@@ -124,8 +126,24 @@ def evaluate_chunk(job: Job, start: int, stop: int):
     columns.update(results)
     texts = columns.pop("warnings")
     table = {k: _arrow(v) for k, v in columns.items()}
-    table["warnings"] = pa.array(texts, type=pa.list_(pa.string()))
+    table["warnings"] = _text_lists(texts, values["design"].size)
     return pa.table(table)
+
+
+def _text_lists(texts, n: int):
+    """The warnings column: a list of texts per design, from a list of n lists or from a
+    dict {row: texts} of the rows with any (built from offsets: no Python list per design)."""
+    import pyarrow as pa
+
+    if not isinstance(texts, dict):
+        return pa.array(texts, type=pa.list_(pa.string()))
+    counts = np.zeros(n + 1, dtype=np.int32)
+    flat: list[str] = []
+    for row in sorted(texts):
+        counts[row + 1] = len(texts[row])
+        flat.extend(texts[row])
+    return pa.ListArray.from_arrays(pa.array(np.cumsum(counts, dtype=np.int32)),
+                                    pa.array(flat, type=pa.string()))
 
 
 def _arrow(values):
@@ -135,6 +153,8 @@ def _arrow(values):
     if isinstance(values, np.ndarray) and values.dtype != object:
         return pa.array(values)
     items = list(values)
+    if all(v is None for v in items):   # (pyarrow makes text of all-None lists slowly: 8 ms
+        return pa.nulls(len(items), pa.string())  # for 1,563, the most a stability chunk's time)
     if all(v is None or isinstance(v, str) for v in items):
         return pa.array(items, type=pa.string())
     return pa.array([np.asarray(v, dtype=float) for v in items], type=pa.list_(pa.float64()))

@@ -30,8 +30,11 @@ from velosim.sweep.spec import SweepSpec, spec_from
 
 #: Designs per chunk for each kind, from the sweep's size alone (the same on every resume and
 #: whatever the cluster): about 64 chunks, within (least, most) designs each. A stability
-#: design costs ~70 us (its validation included), a comfort or ride design seconds.
-CHUNKING = {"stability": (256, 8192), "comfort": (1, 8), "ride": (1, 4)}
+#: design costs ~5 us (its validation included) and a chunk ~10 ms (a Parquet file written and
+#: synced, a task): 8192 designs at least, so that the chunks' cost stays small (100,000
+#: designs: 1 worker 1.28 s in chunks of 1563, 0.99 s in chunks of 8192); a comfort or ride
+#: design costs seconds.
+CHUNKING = {"stability": (8192, 65536), "comfort": (1, 8), "ride": (1, 4)}
 TARGET_CHUNKS = 64
 
 
@@ -83,7 +86,8 @@ def sweep(spec: SweepSpec | dict | str | Path, out: str | Path, *, workers: int 
     finished = [resumed]
 
     def write(index: int, start: int, stop: int, table) -> None:
-        write_chunk(out, index, table, job)
+        if table is not None:    # (None: a worker of this machine wrote it)
+            write_chunk(out, index, table, job)
         finished[0] += stop - start
         if progress is not None:
             progress(finished[0], spec.n_designs)
@@ -109,7 +113,7 @@ def sweep(spec: SweepSpec | dict | str | Path, out: str | Path, *, workers: int 
 
         with dask_client(workers=workers, scheduler=scheduler, client=client) as active:
             begin()
-            run_on_dask(active, job, todo, write)
+            run_on_dask(active, job, todo, write, out)
     return SweepReport(out, spec.kind, spec.n_designs, len(every), resumed,
                        finished[0] - resumed, time.perf_counter() - t0, job.digest)
 

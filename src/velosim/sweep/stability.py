@@ -118,5 +118,5 @@ def evaluate(payload: dict, values: dict[str, np.ndarray], spec: SweepSpec) -> d
         out["eigenvalues_re"] = [nan_row if z is None else z.real for z in pairs]
         out["eigenvalues_im"] = [nan_row if z is None else z.imag for z in pairs]
     out["refused"] = refused
-    out["warnings"] = [checked.warnings.get(i, []) for i in range(n)]
+    out["warnings"] = checked.warnings      # {row: texts} of the designs with any
     return out
