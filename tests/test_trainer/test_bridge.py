@@ -105,6 +105,32 @@ def test_grade_under_the_rear_wheel_reaches_the_trainer_at_its_resolution():
     assert bridge.status()["simulation_sets_sent"] == len(grades)
 
 
+def test_nothing_is_sent_before_control_is_granted():
+    """Telemetry from the first step on: the road is sent only after Request Control (FTMS),
+    so the first Set Indoor Bike Simulation Parameters is answered at once."""
+    async def body():
+        emu = TrainerEmulator(port=0, notify_hz=20.0, power=180.0)
+        await emu.start()
+        link = open_link(f"dircon://127.0.0.1:{emu.port}", watchdog_s=0.5)
+        bridge = TrainerBridge(link, LongitudinalParams(), lambda s: None, rate_hz=4.0)
+        link.start()
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end:
+            bridge.on_telemetry({"grade": 0.04})
+            await asyncio.sleep(0.001)
+        await bridge.close()
+        await emu.stop()
+        return emu, link
+
+    emu, link = asyncio.run(asyncio.wait_for(body(), 30))
+    ops = [t.split(": ", 1)[1].split(" ")[0] for _, t in emu.received if ": " in t
+           and t.split(": ", 1)[1].split(" ")[0].isupper()]
+    assert "SET_INDOOR_BIKE_SIMULATION_PARAMETERS" in ops
+    assert ops.index("REQUEST_CONTROL") < ops.index("SET_INDOOR_BIKE_SIMULATION_PARAMETERS")
+    assert link.problems["control_no_indication"] == 0
+    assert len(emu.simulations_received) == 1
+
+
 def test_erg_mode_sends_target_power_once_per_connection():
     async def body():
         emu = TrainerEmulator(port=0, notify_hz=20.0, power=150.0)

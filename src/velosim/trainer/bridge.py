@@ -85,7 +85,7 @@ class TrainerBridge:
 
     def on_telemetry(self, telemetry: dict) -> None:
         """Engine telemetry: send the road under the rear wheel if it is due."""
-        if self.link.read_only or not self.link.transport.connected:
+        if not self.link.in_control:   # read-only, not connected, or control not yet granted
             return
         if self._sending is not None and not self._sending.done():
             return  # one control point procedure at a time

@@ -135,6 +135,7 @@ class TrainerLink:
         self._up = False  # this attempt got as far as a connection
         self._stale = True
         self._cp_lock = asyncio.Lock()
+        self._granted = False  # Request Control granted on the current connection
         self._cp_waiter: tuple[int, asyncio.Future] | None = None
         self._dropped = asyncio.Event()
         self._closing = False
@@ -246,6 +247,12 @@ class TrainerLink:
             return "none"
         return "read-only" if self.read_only else "in control"
 
+    @property
+    def in_control(self) -> bool:
+        """Request Control granted on the current connection (FTMS: every other control point
+        procedure comes after it): the road or a power target may be sent."""
+        return self._granted and self.transport.connected and not self.read_only
+
     def status(self) -> dict[str, object]:
         """Everything `velosim status` and the page show about the trainer."""
         s = self.sample()
@@ -342,6 +349,7 @@ class TrainerLink:
         t.on_notify = self._on_notify
         t.on_disconnect = self._dropped.set
         self._dropped.clear()
+        self._granted = False
         self.connect_attempts += 1
         await t.connect(self.connect_timeout)
         self._up = True
@@ -378,6 +386,7 @@ class TrainerLink:
                 why = "no response" if resp is None else resp.result.text
                 self._go_read_only(f"the trainer refused Request Control ({why})")
             else:
+                self._granted = True
                 await self.send(ControlRequest(OpCode.START_OR_RESUME))
         self._connected_once.set()
 
