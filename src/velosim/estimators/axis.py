@@ -154,6 +154,11 @@ class AxisEstimator:
         self.p = pack_axis(float(inertia), float(rate_gain), float(angle_gain),
                            float(torque_limit), float(damping))
         self.z = np.zeros(N_AXIS_STATES)
+        # both reset kernels compiled (or loaded from Numba's cache) now, not at the first
+        # reset of a moving axis: in a real-time engine that is the first rig packet, which
+        # would stall the loop for as long as the compile takes (seconds with a cold cache)
+        axis_reset_moving(np.zeros(N_AXIS_STATES), 0.0, 1.0, 0.0, self.lag)
+        axis_reset(np.zeros(N_AXIS_STATES), 0.0, 0.0)
 
     def _reset(self, angle: float, motor_torque: float, rate: float) -> None:
         if rate == 0.0:
