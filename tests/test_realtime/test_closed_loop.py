@@ -9,6 +9,7 @@ pedal-resistance motor must make the rig's roller turn as the virtual bicycle's 
 
 from __future__ import annotations
 
+import gc
 import time
 
 import numpy as np
@@ -40,28 +41,37 @@ def test_virtual_rig_over_udp_turns_with_the_virtual_bicycle(simulator):
         pacer = Pacer(1.0 / DT)
         rows = []
         k = 0
-        # the rig's controller is real-time hardware: paced like it where the system allows
-        with realtime_priority(10):
-            client.drain()
-            rig.reset(wheel_rate=client.outputs[-1]["speed"] / r_wheel)  # the bicycle's speed
-            pacer.start()
-            t0 = time.monotonic()
-            while time.monotonic() - t0 < 3.0:
-                # hardware lives in physical time: if this process was held up, the rig ran on
-                for _ in range(pacer.wait()):
-                    # the rider pedals against the resistance at this speed, a surge after 1 s
-                    pedal = 4.0 + (8.0 if 1.0 < k * DT < 2.0 else 0.0)
-                    meas = rig.step(DT, pedal, 0.0, 0.0, *cmd)
-                    k += 1
-                client.send_rig(**{f: getattr(meas, f) for f in (
-                    "wheel_angle", "wheel_rate", "pedal_motor_torque_applied", "bar_angle",
-                    "bar_rate", "bar_motor_torque_applied", "lean_angle", "brake")})
+        # the rig's controller is real-time hardware: paced like it where the system allows,
+        # and without the garbage collector's pauses (the engine's loop freezes its heap too;
+        # a test process that ran a thousand tests before has a big one to walk)
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        try:
+            with realtime_priority(10):
                 client.drain()
-                if client.outputs:
-                    last = client.outputs[-1]
-                    if last["flags"] & OUT_FLAG_RIG_ACTIVE:
-                        cmd = (last["pedal_motor_torque"], last["handlebar_motor_torque"])
-                    rows.append((k * DT, rig.wheel_rate * r_wheel, last["speed"], cmd[0]))
+                rig.reset(wheel_rate=client.outputs[-1]["speed"] / r_wheel)  # the bicycle's speed
+                pacer.start()
+                t0 = time.monotonic()
+                while time.monotonic() - t0 < 3.0:
+                    # hardware lives in physical time: if this process was held up, the rig ran on
+                    for _ in range(pacer.wait()):
+                        # the rider pedals against the resistance at this speed, a surge after 1 s
+                        pedal = 4.0 + (8.0 if 1.0 < k * DT < 2.0 else 0.0)
+                        meas = rig.step(DT, pedal, 0.0, 0.0, *cmd)
+                        k += 1
+                    client.send_rig(**{f: getattr(meas, f) for f in (
+                        "wheel_angle", "wheel_rate", "pedal_motor_torque_applied", "bar_angle",
+                        "bar_rate", "bar_motor_torque_applied", "lean_angle", "brake")})
+                    client.drain()
+                    if client.outputs:
+                        last = client.outputs[-1]
+                        if last["flags"] & OUT_FLAG_RIG_ACTIVE:
+                            cmd = (last["pedal_motor_torque"], last["handlebar_motor_torque"])
+                        rows.append((k * DT, rig.wheel_rate * r_wheel, last["speed"], cmd[0]))
+        finally:
+            gc.enable()
+            gc.unfreeze()
         final = run.stop()
     rows = np.array(rows)
     t, v_rig, v_bike, motor = rows.T
