@@ -37,6 +37,19 @@ def test_a_fall_is_reported(fallen, tmp_path):
     assert not [p for p in path.parent.iterdir() if p.name.startswith(".")]  # no temp left
 
 
+def test_a_ride_that_ends_early_says_how():
+    sc = parse_scenario({"route": [{"road": "asphalt", "length": 20.0},
+                                   {"road": "asphalt", "length": 200.0, "grade": 0.35}],
+                         "rider": {"target_speed": 3.0, "power": 60.0,
+                                   "max_crank_torque": 40.0}})
+    stalled = ride(sc)
+    summary = ride_summary(stalled)
+    assert summary["status"] == "stalled" and summary["message"]
+    page = report_html(stalled, summary, surface_comfort(stalled))
+    assert "The ride ended early (stalled): " in page
+    assert summary["message"].split()[0] in page
+
+
 def test_timeseries_round_trip(fallen, tmp_path):
     cols = fallen.result.columns
     path = write_timeseries(tmp_path / "ride.csv", cols)

@@ -74,6 +74,9 @@ def report_html(ride, summary: dict, comfort: dict, csv_name: str | None = "ride
     fall = ""
     if ride.result.fall_time is not None and math.isfinite(ride.result.fall_time):
         fall = f"<p class='warn'>The bicycle fell at t = {ride.result.fall_time:.3f} s.</p>"
+    if summary.get("message"):  # a stalled or diverged ride: how it ended, in one line
+        fall += (f"<p class='warn'>The ride ended early ({html.escape(summary['status'])}): "
+                 f"{html.escape(summary['message'])}.</p>")
     warnings = "".join(f"<p class='warn'>warning: {html.escape(w)}.</p>"
                        for w in lift_off_warnings(comfort))
     link = (f'; time series: <a href="{html.escape(csv_name)}">{html.escape(csv_name)}</a> '
